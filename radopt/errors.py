@@ -1,0 +1,9 @@
+"""Exception types raised by radopt for bad input and failed runs."""
+
+
+class RadoptError(Exception):
+    """Base class of radopt's own errors; the CLI prints these as one line."""
+
+
+class InputError(RadoptError, ValueError):
+    """Bad user input: names the file, key or argument and the bad value."""
