@@ -81,9 +81,196 @@ def _add_paper(sub: argparse._SubParsersAction) -> None:
     fg.set_defaults(func=_cmd_paper_figures)
 
 
+# --- spacecraft and allocation ---------------------------------------------------------------
+
+
+def _parse_floats(text: str, name: str, n: int | None = None) -> list[float]:
+    try:
+        vals = [float(t) for t in text.split(",") if t.strip() != ""]
+    except ValueError:
+        raise InputError(f"{name}: expected comma-separated numbers, got {text!r}") from None
+    if n is not None and len(vals) != n:
+        raise InputError(f"{name}: expected {n} comma-separated numbers, got {text!r}")
+    return vals
+
+
+def _parse_failed(text: str | None) -> list[int]:
+    if not text:
+        return []
+    try:
+        return [int(t) for t in text.split(",") if t.strip() != ""]
+    except ValueError:
+        raise InputError(f"--failed: expected comma-separated pair indices, got {text!r}") from None
+
+
+def _cmd_geometry(args: argparse.Namespace) -> int:
+    from radopt.spacecraft.geometry import geometry_report
+    from radopt.spacecraft.loader import load_spacecraft
+
+    sc = load_spacecraft(args.spacecraft)
+    rep = geometry_report(sc)
+    if args.plot:
+        from radopt.allocation.plots import plot_geometry
+
+        plot_geometry(sc, args.plot)
+    if args.json:
+        d = rep.to_dict()
+        d["spacecraft"] = sc.name
+        d["faces"] = sc.faces()
+        _emit_json(d)
+        return 0
+    print(f"{sc.name}: {sc.n_pairs} pairs, dT_max {rep.dT_max_K:g} K, P_max {rep.power_max_W:g} W")
+    print("B [N m/K], one row per body axis, one column per pair:")
+    for axis, row in zip("xyz", rep.B_Nm_per_K, strict=True):
+        print(f"  {axis}: " + " ".join(f"{v:+.2e}" for v in row))
+    print("singular values [N m/K]: " + ", ".join(f"{v:.3e}" for v in rep.singular_values))
+    print(
+        "pure-axis torque authority at dT_max [N m]: "
+        + ", ".join(f"{a}={v:.3e}" for a, v in zip("xyz", rep.axis_authority_Nm, strict=True))
+    )
+    if args.plot:
+        print(f"picture written to {args.plot}")
+    return 0
+
+
+def _cmd_allocate(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from radopt.allocation import controllability, make_allocator, problem_from_spacecraft
+    from radopt.spacecraft.loader import load_spacecraft
+
+    tau = np.array(_parse_floats(args.torque, "--torque", 3))
+    if not np.all(np.isfinite(tau)):
+        raise InputError(f"--torque must be finite, got {args.torque!r}")
+    sc = load_spacecraft(args.spacecraft)
+    failed = _parse_failed(args.failed)
+    prob = problem_from_spacecraft(sc, failed=failed)
+    ctrl = controllability(prob)
+    alloc = make_allocator(prob, args.method)
+    res = alloc.solve(tau)
+    if args.json:
+        d = res.to_dict()
+        d["failed"] = failed
+        d["controllability"] = ctrl.to_dict()
+        _emit_json(d)
+        return 0 if res.ok else 1
+    print(
+        f"method {res.method}: {res.status.value} in {res.solve_time_us:.1f} us "
+        f"({res.iterations} iterations)"
+    )
+    print("u_K: " + " ".join(f"{v:+.4f}" for v in res.u_K))
+    print(f"torque commanded [N m]: {np.array2string(res.torque_cmd_Nm, precision=4)}")
+    print(f"torque achieved  [N m]: {np.array2string(res.torque_Nm, precision=4)}")
+    print(f"torque error {res.torque_error_Nm:.3e} N m; attainable: {res.attainable}")
+    if not res.attainable:
+        print(
+            f"  degraded: magnitude lost {100 * res.magnitude_lost:.2f} %, direction error "
+            f"{np.degrees(res.direction_error_rad):.3f} deg"
+        )
+    print(
+        f"power {res.power_W:.5f} W (bound {res.power_bound_W:.5f} W, limit "
+        f"{prob.power_max_W:g} W{', active' if res.power_active else ''})"
+    )
+    if ctrl.rank < 3:
+        print(
+            f"WARNING: {3 - ctrl.rank} direction(s) uncontrollable with the failed pairs: "
+            + "; ".join(np.array2string(d, precision=3) for d in ctrl.uncontrollable_directions)
+        )
+    return 0 if res.ok else 1
+
+
+def _cmd_allocators_compare(args: argparse.Namespace) -> int:
+    from radopt.allocation import problem_from_spacecraft
+    from radopt.allocation.compare import compare_allocators
+    from radopt.spacecraft.loader import load_spacecraft
+
+    if args.n < 1:
+        raise InputError(f"--n must be >= 1, got {args.n}")
+    sc = load_spacecraft(args.spacecraft)
+    prob = problem_from_spacecraft(sc)
+    methods = args.methods.split(",") if args.methods else None
+    cmp = compare_allocators(
+        prob,
+        n=args.n,
+        methods=methods,
+        seed=args.seed,
+        progress=not args.json and sys.stderr.isatty(),
+    )
+    if args.plot:
+        from radopt.allocation.plots import plot_comparison
+
+        plot_comparison(cmp, args.plot)
+    if args.json:
+        _emit_json(cmp.to_dict())
+        return 0
+    print(
+        f"{cmp.n_torques} torques, {100 * cmp.share_outside:.0f} % outside the attainable "
+        f"set; errors against {cmp.reference_method}"
+    )
+    print(
+        f"{'method':<16}{'exact':>6}{'median us':>11}{'p99 us':>10}{'success':>9}"
+        f"{'rel err':>10}{'obj excess':>11}{'violation':>11}{'max P [W]':>11}"
+    )
+    for m in cmp.methods:
+        print(
+            f"{m.name:<16}{'yes' if m.exact else 'no':>6}{m.median_us:>11.1f}{m.p99_us:>10.1f}"
+            f"{100 * m.success_rate:>8.0f}%{m.max_rel_torque_error:>10.1e}"
+            f"{m.max_rel_objective_excess:>11.1e}{m.max_violation:>11.1e}{m.max_power_W:>11.4f}"
+        )
+    return 0
+
+
+def _add_allocation(sub: argparse._SubParsersAction) -> None:
+    g = sub.add_parser("geometry", help="effectiveness matrix, singular values, 3-D picture")
+    g.add_argument("--spacecraft", default=None, help="spacecraft TOML (default cubesat_3u)")
+    g.add_argument("--json", action="store_true")
+    g.add_argument("--plot", default=None, metavar="FILE.png")
+    g.set_defaults(func=_cmd_geometry)
+    a = sub.add_parser("allocate", help="map a body torque onto the vane pairs")
+    a.add_argument("--torque", required=True, metavar="TX,TY,TZ", help="N m, one argument")
+    a.add_argument("--method", default="active-set")
+    a.add_argument("--failed", default=None, metavar="I,J", help="failed pair indices (held 0)")
+    a.add_argument("--spacecraft", default=None)
+    a.add_argument("--json", action="store_true")
+    a.set_defaults(func=_cmd_allocate)
+    al = sub.add_parser("allocators", help="allocation methods")
+    alsub = al.add_subparsers(dest="allocators_cmd", required=True)
+    c = alsub.add_parser("compare", help="all methods side by side on random torques")
+    c.add_argument("--n", type=int, default=200, help="number of random torques")
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--methods", default=None, help="comma-separated subset")
+    c.add_argument("--spacecraft", default=None)
+    c.add_argument("--json", action="store_true")
+    c.add_argument("--plot", default=None, metavar="FILE.png")
+    c.set_defaults(func=_cmd_allocators_compare)
+    ls = alsub.add_parser("list", help="installed methods")
+    ls.add_argument("--json", action="store_true")
+    ls.set_defaults(func=_cmd_allocators_list)
+
+
+def _cmd_allocators_list(args: argparse.Namespace) -> int:
+    from radopt.allocation import DEFAULT_METHOD, available_methods, exact_methods
+
+    names, exact = available_methods(), set(exact_methods())
+    if args.json:
+        _emit_json(
+            {
+                "default_method": DEFAULT_METHOD,
+                "methods": [{"name": n, "exact": n in exact} for n in names],
+            }
+        )
+    else:
+        for n in names:
+            print(
+                f"{n}{' (default)' if n == DEFAULT_METHOD else ''}"
+                f"{'' if n in exact else ' [not exact]'}"
+            )
+    return 0
+
+
 # --- entry point -----------------------------------------------------------------------------
 
-_REGISTRARS: list[Callable[[argparse._SubParsersAction], None]] = [_add_paper]
+_REGISTRARS: list[Callable[[argparse._SubParsersAction], None]] = [_add_paper, _add_allocation]
 
 
 class _Parser(argparse.ArgumentParser):

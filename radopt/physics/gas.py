@@ -41,6 +41,7 @@ class Gas:
     T_ref_K: float = 273.0
     molar_mass_kg_per_mol: float = 0.0
     gamma: float = 5.0 / 3.0
+    thermal_conductivity_W_per_mK: float = 0.0
     paper_pressure_Pa: float | None = None
     source: str = ""
 
@@ -76,6 +77,8 @@ class Gas:
 
 _MOLAR = {"He": 4.002602e-3, "Ar": 39.948e-3, "N2": 28.0134e-3}
 _GAMMA = {"He": 5.0 / 3.0, "Ar": 5.0 / 3.0, "N2": 1.4}
+# Continuum thermal conductivity near 293 K, W/(m K) (CRC Handbook of Chemistry and Physics).
+_KAPPA = {"He": 0.1513, "Ar": 0.01772, "N2": 0.02583}
 _SRC_PAPER = "Nallapu et al. 2017, Table 1"
 _SRC_KIN = "kinetic diameter (Breck 1974); alpha ~ Trott et al. 2011 (Sandia)"
 _SRC_VHS = "VHS d_ref, omega at 273 K (Bird 1994, Table A1); alpha ~ Trott et al. 2011"
@@ -89,6 +92,7 @@ def _make(symbol: str, preset: str, d_pm: float, alpha: float, source: str, **kw
         alpha=alpha,
         molar_mass_kg_per_mol=_MOLAR[symbol],
         gamma=_GAMMA[symbol],
+        thermal_conductivity_W_per_mK=_KAPPA[symbol],
         source=source,
         **kw,
     )

@@ -1,0 +1,103 @@
+"""Weighted-least-squares allocation by a primal active-set method, written here.
+
+Solves min ||A v - b||^2 + sum (w2 + mu c)_i v_i^2 - 2 w2 v_pref . v over lo <= v <= hi, the
+scaled problem of radopt.allocation.scaled (the QCAT ``wls_alloc`` family of methods).
+The Hessian is diagonal plus rank 3, so each equality-constrained step uses the Woodbury
+identity and a 3x3 solve instead of factorising a 24x24 matrix. The working set of the last
+solve warm-starts the next one, which is what a control loop needs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from radopt.allocation.base import Allocator
+from radopt.allocation.power_search import solve_with_power_limit
+from radopt.allocation.result import Status
+
+_FEAS_TOL = 1e-12
+_DUAL_TOL = 1e-12
+
+
+class BoxWLS:
+    """Primal active-set solver for the box-constrained WLS problem, warm-startable."""
+
+    def __init__(
+        self, A: np.ndarray, w2: np.ndarray, v_pref: np.ndarray, c: np.ndarray, max_iter: int = 200
+    ) -> None:
+        self.A, self.w2, self.c = A, w2, c
+        self.pref_lin = w2 * v_pref
+        self.m = A.shape[1]
+        self.max_iter = max_iter
+        # working set: 0 free, -1 at lower bound, +1 at upper bound
+        self.ws = np.zeros(self.m, dtype=np.int8)
+        self._eye3 = np.eye(3)
+
+    def _free_solve(self, F: np.ndarray, dg: np.ndarray, b: np.ndarray, v: np.ndarray):
+        A = self.A
+        AF = A[:, F]
+        W = ~F
+        bres = b - A[:, W] @ v[W] if W.any() else b
+        r = AF.T @ bres + self.pref_lin[F]
+        d = dg[F]
+        Z = AF / d
+        S = self._eye3 + Z @ AF.T
+        return r / d - Z.T @ np.linalg.solve(S, Z @ r)
+
+    def solve(self, mu: float, b: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+        """Return (v, converged, iterations)."""
+        dg = self.w2 + mu * self.c
+        ws = self.ws.copy()
+        # Start from the warm working set, made consistent with today's bounds.
+        v = np.where(ws < 0, lo, np.where(ws > 0, hi, 0.0))
+        v = np.clip(v, lo, hi)
+        fixed_eq = lo >= hi
+        ws[fixed_eq] = -1
+        for it in range(1, self.max_iter + 1):
+            F = ws == 0
+            if F.any():
+                vF = self._free_solve(F, dg, b, v)
+                cur = v[F]
+                lo_F, hi_F = lo[F], hi[F]
+                if np.all(vF >= lo_F - _FEAS_TOL) and np.all(vF <= hi_F + _FEAS_TOL):
+                    v[F] = np.clip(vF, lo_F, hi_F)
+                else:
+                    # step from the feasible current point towards vF until a bound blocks
+                    dv = vF - cur
+                    with np.errstate(divide="ignore", invalid="ignore"):
+                        t = np.where(
+                            dv < 0, (lo_F - cur) / dv, np.where(dv > 0, (hi_F - cur) / dv, np.inf)
+                        )
+                    k = int(np.argmin(t))
+                    alpha = min(max(t[k], 0.0), 1.0)
+                    v[F] = np.clip(cur + alpha * dv, lo_F, hi_F)
+                    idx = np.flatnonzero(F)[k]
+                    ws[idx] = -1 if dv[k] < 0 else 1
+                    v[idx] = lo[idx] if dv[k] < 0 else hi[idx]
+                    continue
+            g = self.A.T @ (self.A @ v - b) + dg * v - self.pref_lin
+            # multipliers of active bounds: at lower need g >= 0, at upper need g <= 0
+            lam = np.where(ws < 0, g, np.where(ws > 0, -g, np.inf))
+            lam[fixed_eq] = np.inf
+            k = int(np.argmin(lam))
+            if lam[k] >= -_DUAL_TOL * (1.0 + np.abs(g).max()):
+                self.ws = ws
+                return v, True, it
+            ws[k] = 0
+        self.ws = ws
+        return v, False, self.max_iter
+
+
+class ActiveSetAllocator(Allocator):
+    """Exact WLS allocator: own active set, power limit by multiplier search."""
+
+    name = "active-set"
+
+    def _setup(self) -> None:
+        sp = self.sp
+        self.qp = BoxWLS(sp.A, sp.w2, sp.v_pref, sp.c)
+
+    def _solve_scaled(self, b, lo, hi):
+        sp = self.sp
+        v, ok, it = solve_with_power_limit(self.qp.solve, b, lo, hi, sp.c, sp.power_budget)
+        return v, (Status.OPTIMAL if ok else Status.FAILED), it

@@ -1,0 +1,69 @@
+"""Clarabel backend (direct API): the power limit is a second-order cone, taken exactly.
+
+min 0.5 v'Hv + f'v s.t. v <= hi, -v <= -lo, ||diag(sqrt c~) v|| <= sqrt(P~).
+Set up once; q and b are updated per solve (data updates keep the factorisation pattern).
+Tolerances: tol_gap_abs = tol_gap_rel = tol_feas = 1e-10.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sps
+
+from radopt.allocation.base import Allocator
+from radopt.allocation.result import Status
+
+TOL = 1e-10
+
+
+class ClarabelAllocator(Allocator):
+    """Exact WLS allocator on Clarabel (interior point, conic power constraint)."""
+
+    name = "clarabel"
+
+    def _setup(self) -> None:
+        import clarabel
+
+        self._cl = clarabel
+        sp = self.sp
+        m = sp.m
+        self.P = sps.triu(sps.csc_matrix(sp.hessian(0.0)), format="csc")
+        rows = [sps.eye(m), -sps.eye(m)]
+        cones = [clarabel.NonnegativeConeT(2 * m)]
+        self.has_soc = bool(np.isfinite(sp.power_budget))
+        if self.has_soc:
+            rows += [sps.csc_matrix((1, m)), -sps.diags(np.sqrt(sp.c))]
+            cones.append(clarabel.SecondOrderConeT(m + 1))
+        self.Acon = sps.vstack(rows, format="csc")
+        self.cones = cones
+        st = clarabel.DefaultSettings()
+        st.verbose = False
+        st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = TOL
+        st.presolve_enable = False  # keep the data layout fixed for updates
+        self.settings = st
+        self.solver = None
+
+    def _b(self, lo, hi):
+        parts = [hi, -lo]
+        if self.has_soc:
+            parts += [[np.sqrt(self.sp.power_budget)], np.zeros(self.sp.m)]
+        return np.concatenate(parts)
+
+    def _solve_scaled(self, b, lo, hi):
+        q = self.sp.linear(b)
+        bb = self._b(lo, hi)
+        if self.solver is None:
+            self.solver = self._cl.DefaultSolver(
+                self.P, q, self.Acon, bb, self.cones, self.settings
+            )
+        else:
+            self.solver.update(q=q, b=bb)
+        sol = self.solver.solve()
+        st = str(sol.status)
+        if st == "Solved":
+            status = Status.OPTIMAL
+        elif st == "AlmostSolved":
+            status = Status.INACCURATE
+        else:
+            return np.clip(np.zeros(self.sp.m), lo, hi), Status.FAILED, int(sol.iterations)
+        return np.clip(np.asarray(sol.x), lo, hi), status, int(sol.iterations)

@@ -1,0 +1,63 @@
+"""Thermoelectric device (TED) equations, one module of many couples lumped.
+
+Sign convention: current I > 0 heats the vane (vane is the TED's hot side); T_v vane
+temperature, T_s sink (structure) temperature; S Seebeck coefficient (V/K), R electrical
+resistance (Ohm), K thermal conductance (W/K). Standard TED equations (e.g. Rowe,
+*CRC Handbook of Thermoelectrics*, 1995, ch. 11):
+
+- heat into the vane: ``Q = S I T_v + R I^2 / 2 - K (T_v - T_s)``
+- electrical power: ``P = S I (T_v - T_s) + R I^2``
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from radopt.physics import _backend as bk
+
+
+@dataclass(frozen=True)
+class TedParams:
+    """Parameters of one TED (defaults: a 17-couple module of the QC-17-1.0-2.5AS class)."""
+
+    seebeck_V_per_K: float = 6.3e-3
+    resistance_ohm: float = 0.52
+    conductance_W_per_K: float = 0.027
+    current_max_A: float = 2.8
+
+    def __post_init__(self) -> None:
+        for name in ("seebeck_V_per_K", "resistance_ohm", "conductance_W_per_K", "current_max_A"):
+            bk.require_positive(name, getattr(self, name))
+
+
+def ted_heat_into_vane_W(ted: TedParams, I_A: Any, T_vane_K: Any, T_sink_K: Any) -> Any:
+    """Heat the TED delivers to the vane, W: ``S I T_v + R I^2/2 - K (T_v - T_s)``."""
+    S, R, K = ted.seebeck_V_per_K, ted.resistance_ohm, ted.conductance_W_per_K
+    return bk.as_output(S * I_A * T_vane_K + 0.5 * R * I_A**2 - K * (T_vane_K - T_sink_K))
+
+
+def ted_power_W(ted: TedParams, I_A: Any, T_vane_K: Any, T_sink_K: Any) -> Any:
+    """Electrical power drawn by the TED, W: ``S I (T_v - T_s) + R I^2``."""
+    S, R = ted.seebeck_V_per_K, ted.resistance_ohm
+    return bk.as_output(S * I_A * (T_vane_K - T_sink_K) + R * I_A**2)
+
+
+def ted_current_for_heat_A(ted: TedParams, Q_W: Any, T_vane_K: Any, T_sink_K: Any) -> Any:
+    """Current that delivers heat Q_W to a vane held at T_vane_K, A (NumPy only).
+
+    Root of ``R/2 I^2 + S T_v I - (Q + K (T_v - T_s)) = 0`` nearest zero, i.e.
+    ``I = 2 c / (S T_v + sqrt((S T_v)^2 + 2 R c))`` with c = Q + K (T_v - T_s) (stable form).
+    Raises ValueError when no real root exists (the TED cannot pump that much heat out).
+    """
+    S, R, K = ted.seebeck_V_per_K, ted.resistance_ohm, ted.conductance_W_per_K
+    c = np.asarray(Q_W + K * (T_vane_K - T_sink_K), dtype=float)
+    b = S * np.asarray(T_vane_K, dtype=float)
+    disc = b**2 + 2.0 * R * c
+    if np.any(disc < 0):
+        raise ValueError(
+            f"TED cannot remove the requested heat: min discriminant {disc.min():.3g} < 0"
+        )
+    return bk.as_output(2.0 * c / (b + np.sqrt(disc)))

@@ -1,0 +1,275 @@
+"""Read a TOML spacecraft file into a validated Spacecraft.
+
+Every error names the file, the key path and the problem, e.g.
+``cubesat_3u.toml: actuators[3].pairs[1].direction: not a unit vector (norm 0.70)``.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from radopt.errors import InputError
+from radopt.physics.gas import Gas, get_gas
+from radopt.physics.ted import TedParams
+from radopt.spacecraft.model import Limits, Spacecraft, Surface, Vane, VanePair
+
+PROBLEMS_DIR = Path(__file__).resolve().parents[2] / "problems"
+DEFAULT_SPACECRAFT = PROBLEMS_DIR / "spacecraft" / "cubesat_3u.toml"
+
+_FACES = ("+x", "-x", "+y", "-y", "+z", "-z")
+
+
+class _Reader:
+    """Typed access to a TOML table that reports file and key path on error."""
+
+    def __init__(self, fname: str, data: dict, path: str = "") -> None:
+        self.fname, self.data, self.path = fname, data, path
+
+    def _key(self, key: str) -> str:
+        return f"{self.path}.{key}" if self.path else key
+
+    def fail(self, key: str, msg: str) -> InputError:
+        return InputError(f"{self.fname}: {self._key(key)}: {msg}")
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def sub(self, key: str, required: bool = True) -> _Reader:
+        val = self.data.get(key, None if required else {})
+        if val is None:
+            raise self.fail(key, "missing table")
+        if not isinstance(val, dict):
+            raise self.fail(key, f"expected a table, got {type(val).__name__}")
+        return _Reader(self.fname, val, self._key(key))
+
+    def items(self, key: str) -> list[_Reader]:
+        val = self.data.get(key)
+        if not isinstance(val, list) or not val:
+            raise self.fail(key, "expected a non-empty array of tables")
+        out = []
+        for i, v in enumerate(val):
+            if not isinstance(v, dict):
+                raise InputError(f"{self.fname}: {self._key(key)}[{i}]: expected a table")
+            out.append(_Reader(self.fname, v, f"{self._key(key)}[{i}]"))
+        return out
+
+    def number(
+        self,
+        key: str,
+        default: float | None = None,
+        *,
+        positive: bool = False,
+        lo: float | None = None,
+        hi: float | None = None,
+    ) -> float:
+        if key not in self.data:
+            if default is None:
+                raise self.fail(key, "missing")
+            return float(default)
+        val = self.data[key]
+        if isinstance(val, bool) or not isinstance(val, int | float):
+            raise self.fail(key, f"expected a number, got {val!r}")
+        val = float(val)
+        if not np.isfinite(val):
+            raise self.fail(key, f"must be finite, got {val!r}")
+        if positive and val <= 0:
+            raise self.fail(key, f"must be > 0, got {val!r}")
+        if lo is not None and val < lo:
+            raise self.fail(key, f"must be >= {lo:g}, got {val!r}")
+        if hi is not None and val > hi:
+            raise self.fail(key, f"must be <= {hi:g}, got {val!r}")
+        return val
+
+    def vector(self, key: str, n: int, default: Any = None) -> np.ndarray:
+        if key not in self.data:
+            if default is None:
+                raise self.fail(key, "missing")
+            return np.asarray(default, dtype=float)
+        val = self.data[key]
+        try:
+            arr = np.asarray(val, dtype=float)
+        except (TypeError, ValueError):
+            raise self.fail(key, f"expected {n} numbers, got {val!r}") from None
+        if arr.shape != (n,):
+            raise self.fail(key, f"expected {n} numbers, got {val!r}")
+        if not np.all(np.isfinite(arr)):
+            raise self.fail(key, f"must be finite, got {val!r}")
+        return arr
+
+    def string(self, key: str, default: str | None = None) -> str:
+        val = self.data.get(key, default)
+        if not isinstance(val, str):
+            raise self.fail(key, f"expected a string, got {val!r}")
+        return val
+
+
+def _inertia(r: _Reader) -> np.ndarray:
+    key = "inertia_kgm2"
+    try:
+        J = np.asarray(r.data[key], dtype=float)
+    except KeyError:
+        raise r.fail(key, "missing") from None
+    except (TypeError, ValueError):
+        raise r.fail(key, "expected a 3x3 array of numbers") from None
+    if J.shape == (3,):
+        J = np.diag(J)
+    if J.shape != (3, 3) or not np.all(np.isfinite(J)):
+        raise r.fail(key, f"expected 3 principal values or a 3x3 array, got shape {J.shape}")
+    if not np.allclose(J, J.T, rtol=1e-12, atol=1e-15):
+        raise r.fail(key, "not symmetric")
+    eig = np.linalg.eigvalsh(J)
+    if eig.min() <= 0:
+        raise r.fail(key, f"not positive definite (eigenvalues {np.round(eig, 6).tolist()})")
+    # Triangle inequality of principal moments: any rigid body satisfies it.
+    if eig[0] + eig[1] < eig[2] * (1 - 1e-9):
+        raise r.fail(key, f"principal moments {eig.tolist()} violate J1 + J2 >= J3")
+    return J
+
+
+def _gas(r: _Reader, inherited: Gas | None) -> Gas:
+    if not r.has("gas"):
+        if inherited is None:
+            raise r.fail("gas", "missing")
+        gas = inherited
+    else:
+        name = r.string("gas")
+        try:
+            gas = get_gas(name)
+        except InputError as exc:
+            raise r.fail("gas", str(exc)) from None
+    if r.has("alpha"):
+        gas = gas.with_alpha(r.number("alpha", lo=1e-9, hi=1.0))
+    return gas
+
+
+def _vane(r: _Reader, inherited: Vane | None) -> Vane:
+    base = inherited
+    if not r.has("vane"):
+        if base is None:
+            raise r.fail("vane", "missing table")
+        return base
+    v = r.sub("vane")
+    d = base.__dict__ if base is not None else {}
+    return Vane(
+        length_m=v.number("length_m", d.get("length_m"), positive=True),
+        width_m=v.number("width_m", d.get("width_m"), positive=True),
+        thickness_m=v.number("thickness_m", d.get("thickness_m"), positive=True),
+        gap_m=v.number("gap_m", d.get("gap_m"), positive=True),
+        density_kg_per_m3=v.number(
+            "density_kg_per_m3", d.get("density_kg_per_m3", 2700.0), positive=True
+        ),
+        specific_heat_J_per_kgK=v.number(
+            "specific_heat_J_per_kgK", d.get("specific_heat_J_per_kgK", 900.0), positive=True
+        ),
+        emissivity=v.number("emissivity", d.get("emissivity", 0.1), lo=0.0, hi=1.0),
+    )
+
+
+def _ted(r: _Reader, inherited: TedParams | None) -> TedParams:
+    base = inherited or TedParams()
+    if not r.has("ted"):
+        return base
+    t = r.sub("ted")
+    return TedParams(
+        seebeck_V_per_K=t.number("seebeck_V_per_K", base.seebeck_V_per_K, positive=True),
+        resistance_ohm=t.number("resistance_ohm", base.resistance_ohm, positive=True),
+        conductance_W_per_K=t.number(
+            "conductance_W_per_K", base.conductance_W_per_K, positive=True
+        ),
+        current_max_A=t.number("current_max_A", base.current_max_A, positive=True),
+    )
+
+
+def load_spacecraft(path: str | Path | None = None) -> Spacecraft:
+    """Load and validate a spacecraft TOML file (default: problems/spacecraft/cubesat_3u.toml)."""
+    path = Path(path) if path is not None else DEFAULT_SPACECRAFT
+    fname = path.name
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise InputError(f"{path}: spacecraft file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{fname}: not valid TOML: {exc}") from None
+    return spacecraft_from_dict(data, fname=fname, source=str(path))
+
+
+def spacecraft_from_dict(data: dict, *, fname: str = "<dict>", source: str = "") -> Spacecraft:
+    """Build a validated Spacecraft from parsed TOML data (errors name `fname`)."""
+    root = _Reader(fname, data)
+    body = root.sub("spacecraft")
+    surf = root.sub("surface", required=False)
+    lim = root.sub("limits", required=False)
+    th = root.sub("thermal", required=False)
+    specular = surf.number("specular", 0.1, lo=0.0, hi=1.0)
+    diffuse = surf.number("diffuse", 0.3, lo=0.0, hi=1.0)
+    if specular + diffuse > 1.0:
+        raise surf.fail("diffuse", f"specular + diffuse = {specular + diffuse:g} exceeds 1")
+    surface = Surface(specular, diffuse, surf.vector("cp_offset_m", 3, [0.01, 0.0, 0.0]))
+    limits = Limits(
+        dT_max_K=lim.number("dT_max_K", 2.0, positive=True),
+        power_max_W=lim.number("power_max_W", 0.05, positive=True),
+    )
+    dims = body.vector("dimensions_m", 3)
+    if np.any(dims <= 0):
+        raise body.fail("dimensions_m", f"must all be > 0, got {dims.tolist()}")
+    half = dims / 2.0
+    pairs: list[VanePair] = []
+    for ia, act in enumerate(root.items("actuators")):
+        face = act.string("face")
+        if face not in _FACES:
+            raise act.fail("face", f"unknown face {face!r}; one of {', '.join(_FACES)}")
+        gas_a = _gas(act, None) if act.has("gas") else None
+        vane_a = _vane(act, None) if act.has("vane") else None
+        ted_a = _ted(act, None)
+        p_a = act.number("pressure_Pa", positive=True) if act.has("pressure_Pa") else None
+        for pr in act.items("pairs"):
+            pos = pr.vector("position_m", 3)
+            if np.any(np.abs(pos) > half * (1 + 1e-9) + 0.02):
+                raise pr.fail("position_m", f"{pos.tolist()} lies outside the body {dims.tolist()}")
+            u = pr.vector("direction", 3)
+            norm = float(np.linalg.norm(u))
+            if abs(norm - 1.0) > 1e-6:
+                raise pr.fail("direction", f"not a unit vector (norm {norm:.2f})")
+            gas = _gas(pr, gas_a)
+            pressure = (
+                pr.number("pressure_Pa", p_a, positive=True)
+                if (pr.has("pressure_Pa") or p_a is not None)
+                else None
+            )
+            if pressure is None:
+                raise pr.fail("pressure_Pa", "missing (set it on the pair or its actuator)")
+            pair = VanePair(
+                index=len(pairs),
+                actuator=ia,
+                face=face,
+                position_m=pos,
+                direction=u / norm,
+                vane=_vane(pr, vane_a),
+                gas=gas,
+                pressure_Pa=pressure,
+                ted=_ted(pr, ted_a),
+                x=pr.number("x", act.number("x", 0.5, lo=0.0, hi=1.0), lo=0.0, hi=1.0),
+                beta=pr.number("beta", act.number("beta", 0.5, lo=0.0, hi=1.0), lo=0.0, hi=1.0),
+            )
+            try:
+                pair.design(th.number("sink_temperature_K", 293.15, positive=True))
+            except InputError as exc:
+                raise pr.fail("vane", str(exc)) from None
+            pairs.append(pair)
+    return Spacecraft(
+        name=body.string("name", Path(fname).stem),
+        mass_kg=body.number("mass_kg", positive=True),
+        inertia_kgm2=_inertia(body),
+        com_offset_m=body.vector("com_offset_m", 3, [0.0, 0.0, 0.0]),
+        dimensions_m=dims,
+        surface=surface,
+        limits=limits,
+        sink_temperature_K=th.number("sink_temperature_K", 293.15, positive=True),
+        pairs=tuple(pairs),
+        source=source,
+    )
