@@ -23,6 +23,8 @@ $(VENV)/.installed-dev: pyproject.toml | $(BIN)/python
 demo: $(VENV)/.installed
 	$(BIN)/radopt paper table1
 	$(BIN)/radopt paper figures --out $(OUT)/paper
+	$(BIN)/radopt geometry --plot $(OUT)/geometry.png
+	$(BIN)/radopt allocate --torque=2e-6,-1e-6,5e-7 --failed 3,17
 	@echo "demo figures written to $(OUT)/"
 
 test: $(VENV)/.installed-dev

@@ -82,5 +82,61 @@ def paper_reproduction() -> None:
     )
 
 
+def allocation() -> None:
+    """notebooks/02_allocation.ipynb."""
+    md, code = new_markdown_cell, new_code_cell
+    write(
+        "02_allocation.ipynb",
+        [
+            md(
+                "# 02 — Control allocation over the 24 vane pairs\n\n"
+                "Geometry of the default 3U CubeSat, its attainable torque set with and without the "
+                "power limit and a lost face, and the allocation methods compared."
+            ),
+            code(
+                "import numpy as np\nimport matplotlib.pyplot as plt\nfrom IPython.display import Image, display\n"
+                "from radopt.spacecraft.loader import load_spacecraft\n"
+                "from radopt.spacecraft.geometry import geometry_report\n"
+                "from radopt.allocation import (problem_from_spacecraft, attainable_set, make_allocator,\n"
+                "                               available_methods, controllability)\n"
+                "from radopt.allocation.compare import compare_allocators\n"
+                "from radopt.allocation.plots import plot_geometry, plot_attainable, plot_comparison\n"
+                "sc = load_spacecraft()\nrep = geometry_report(sc)\n"
+                "print('singular values [N m/K]:', rep.singular_values)\n"
+                "print('pure-axis authority [N m]:', rep.axis_authority_Nm)"
+            ),
+            code("display(Image(filename=str(plot_geometry(sc, 'geometry.png'))))"),
+            md(
+                "## Attainable torque set\n\nBox limits give a zonotope; the power limit and failures shrink it."
+            ),
+            code(
+                "prob = problem_from_spacecraft(sc)\n"
+                "plusx = [i for i, f in enumerate(sc.faces()) if f == '+x']\n"
+                "sets = [attainable_set(prob, power=False, label='box'),\n"
+                "        attainable_set(prob, power=True, label=f'box + {prob.power_max_W} W'),\n"
+                "        attainable_set(prob.with_failed(plusx), power=True, label='+x face lost')]\n"
+                "for s in sets:\n    print(f'{s.label:16s} volume {s.volume_Nm3:.3e} N^3 m^3, axis authority {s.axis_authority_Nm}')\n"
+                "display(Image(filename=str(plot_attainable(sets, 'attainable.png'))))"
+            ),
+            md("## One allocation, every method"),
+            code(
+                "tau = np.array([4e-6, -3e-6, 2e-6])\n"
+                "for m in available_methods():\n"
+                "    r = make_allocator(prob, m).solve(tau)\n"
+                "    print(f'{m:16s} {r.status.value:10s} err {r.torque_error_Nm:.2e} N m  power {r.power_W:.4f} W')"
+            ),
+            md("## Solver comparison"),
+            code(
+                "cmp = compare_allocators(prob, n=40, progress=False)\n"
+                "print(f\"{'method':16s}{'median us':>10s}{'p99 us':>10s}{'rel err':>10s}\")\n"
+                "for m in cmp.methods:\n"
+                "    print(f'{m.name:16s}{m.median_us:10.1f}{m.p99_us:10.1f}{m.max_rel_torque_error:10.1e}')\n"
+                "display(Image(filename=str(plot_comparison(cmp, 'compare.png'))))"
+            ),
+        ],
+    )
+
+
 if __name__ == "__main__":
     paper_reproduction()
+    allocation()

@@ -237,3 +237,21 @@ def test_bad_problem_input(prob):
         AllocationProblem(np.zeros((2, 24)), 1.0, 0.0)
     with pytest.raises(InputError, match="failed pair index 30"):
         prob.with_failed([30])
+
+
+def test_compiled_kernel_matches_numpy_route(prob):
+    # two independent implementations of the same active-set iteration
+    from radopt.allocation.active_set import BoxWLS, _kernel
+
+    if _kernel is None:
+        pytest.skip("numba not installed")
+    sp = scale_problem(prob)
+    k, n = BoxWLS(sp.A, sp.w2, sp.v_pref, sp.c), BoxWLS(sp.A, sp.w2, sp.v_pref, sp.c)
+    for tau in torques(prob, 20, 1.5, 7):
+        b = sp.rhs(tau)
+        lo, hi = sp.bounds(None)
+        for mu in (0.0, 3.0):
+            v1, ok1, _ = k.solve(mu, b, lo, hi)
+            v2, ok2, _ = n.solve_numpy(mu, b, lo, hi)
+            assert ok1 and ok2
+            np.testing.assert_allclose(v1, v2, atol=1e-8)

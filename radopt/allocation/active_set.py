@@ -15,6 +15,11 @@ from radopt.allocation.base import Allocator
 from radopt.allocation.power_search import solve_with_power_limit
 from radopt.allocation.result import Status
 
+try:  # the compiled kernel is optional; the NumPy route below gives the same iterates
+    from radopt.allocation._wls_kernel import wls_box as _kernel
+except ImportError:  # pragma: no cover - numba missing
+    _kernel = None
+
 _FEAS_TOL = 1e-12
 _DUAL_TOL = 1e-12
 
@@ -30,7 +35,8 @@ class BoxWLS:
         self.m = A.shape[1]
         self.max_iter = max_iter
         # working set: 0 free, -1 at lower bound, +1 at upper bound
-        self.ws = np.zeros(self.m, dtype=np.int8)
+        self.ws = np.zeros(self.m, dtype=np.int64)
+        self.A = np.ascontiguousarray(A)
         self._eye3 = np.eye(3)
 
     def _free_solve(self, F: np.ndarray, dg: np.ndarray, b: np.ndarray, v: np.ndarray):
@@ -45,7 +51,16 @@ class BoxWLS:
         return r / d - Z.T @ np.linalg.solve(S, Z @ r)
 
     def solve(self, mu: float, b: np.ndarray, lo: np.ndarray, hi: np.ndarray):
-        """Return (v, converged, iterations)."""
+        """Return (v, converged, iterations); compiled kernel when numba is installed."""
+        if _kernel is not None:
+            dg = self.w2 + mu * self.c
+            return _kernel(
+                self.A, dg, b, self.pref_lin, lo, hi, self.ws, self.max_iter, _FEAS_TOL, _DUAL_TOL
+            )
+        return self.solve_numpy(mu, b, lo, hi)
+
+    def solve_numpy(self, mu: float, b: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+        """Pure-NumPy route of the same algorithm (reference for the compiled kernel)."""
         dg = self.w2 + mu * self.c
         ws = self.ws.copy()
         # Start from the warm working set, made consistent with today's bounds.

@@ -17,7 +17,7 @@ CONIC = {"CLARABEL", "SCS", "ECOS", "MOSEK"}
 QP_ONLY = {"OSQP", "DAQP", "PIQP", "PROXQP", "QPALM", "CVXOPT", "GUROBI", "HIGHS"}
 SOLVER_OPTS = {
     "CLARABEL": dict(tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10),
-    "OSQP": dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=200000),
+    "OSQP": dict(eps_abs=1e-11, eps_rel=1e-11, polishing=False, max_iter=200000),
     "SCS": dict(eps_abs=1e-9, eps_rel=1e-9, max_iters=100000),
     "DAQP": dict(primal_tol=1e-12, dual_tol=1e-12),
 }

@@ -1,7 +1,8 @@
 """OSQP backend (direct API): set up once, update q, bounds and the Hessian diagonal per solve.
 
-Tolerances: eps_abs = eps_rel = 1e-10 with solution polishing, so that OSQP reaches the same
-optimum as the active-set methods (tested to 1e-7 in scaled torque error). Power limit by the
+Tolerances: eps_abs = eps_rel = 1e-11, so that OSQP reaches the same
+optimum as the active-set methods (tested to 1e-7 in torque error). Polishing is off: its C
+code prints to stdout when no bound is active, which would corrupt --json output. Power limit by the
 multiplier search of radopt.allocation.power_search.
 """
 
@@ -15,9 +16,9 @@ from radopt.allocation.power_search import solve_with_power_limit
 from radopt.allocation.result import Status
 
 SETTINGS = dict(
-    eps_abs=1e-10,
-    eps_rel=1e-10,
-    polishing=True,
+    eps_abs=1e-11,
+    eps_rel=1e-11,
+    polishing=False,
     max_iter=200_000,
     verbose=False,
     warm_starting=True,

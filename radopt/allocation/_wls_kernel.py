@@ -1,0 +1,150 @@
+"""Compiled kernel of the active-set WLS solver (numba), same algorithm as active_set.BoxWLS.
+
+The Hessian is 2 (A'A + diag(dg)) with A 3 x m; each free-set solve uses the Woodbury identity
+with a 3x3 system solved by pivoted elimination (Cramer's rule loses ~6 digits here:
+S = I + A_F A_F'/dg has entries ~1e6). ws holds the working set (0 free, -1 lower, +1 upper)
+and is updated in place so the next call warm-starts from it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _solve3(S_in, r_in):
+    """Solve the 3x3 system S x = r by Gaussian elimination with partial pivoting."""
+    S = S_in.copy()
+    r = r_in.copy()
+    for col in range(3):
+        piv = col
+        for row in range(col + 1, 3):
+            if abs(S[row, col]) > abs(S[piv, col]):
+                piv = row
+        if piv != col:
+            for k in range(3):
+                tmp = S[col, k]
+                S[col, k] = S[piv, k]
+                S[piv, k] = tmp
+            tmp = r[col]
+            r[col] = r[piv]
+            r[piv] = tmp
+        for row in range(col + 1, 3):
+            f = S[row, col] / S[col, col]
+            for k in range(col, 3):
+                S[row, k] -= f * S[col, k]
+            r[row] -= f * r[col]
+    x = np.empty(3)
+    for row in range(2, -1, -1):
+        acc = r[row]
+        for k in range(row + 1, 3):
+            acc -= S[row, k] * x[k]
+        x[row] = acc / S[row, row]
+    return x
+
+
+@njit(cache=True)
+def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol):
+    """Primal active set for min ||Av-b||^2 + sum dg v^2 - 2 pref_lin.v, lo <= v <= hi."""
+    m = A.shape[1]
+    v = np.empty(m)
+    for j in range(m):
+        if lo[j] >= hi[j]:
+            ws[j] = -1
+        if ws[j] < 0:
+            v[j] = lo[j]
+        elif ws[j] > 0:
+            v[j] = hi[j]
+        else:
+            v[j] = min(max(0.0, lo[j]), hi[j])
+    vF = np.empty(m)
+    for it in range(1, max_iter + 1):
+        # residual target with the fixed variables removed: bres = b - A_W v_W
+        bres = b.copy()
+        nfree = 0
+        for j in range(m):
+            if ws[j] != 0:
+                for k in range(3):
+                    bres[k] -= A[k, j] * v[j]
+            else:
+                nfree += 1
+        if nfree > 0:
+            # S = I + A_F diag(1/dg_F) A_F', Zr = A_F diag(1/dg_F) r
+            S = np.eye(3)
+            Zr = np.zeros(3)
+            for j in range(m):
+                if ws[j] == 0:
+                    rj = A[0, j] * bres[0] + A[1, j] * bres[1] + A[2, j] * bres[2] + pref_lin[j]
+                    inv = 1.0 / dg[j]
+                    for k in range(3):
+                        zk = A[k, j] * inv
+                        Zr[k] += zk * rj
+                        for l2 in range(3):
+                            S[k, l2] += zk * A[l2, j]
+            y = _solve3(S, Zr)
+            feasible = True
+            for j in range(m):
+                if ws[j] == 0:
+                    rj = A[0, j] * bres[0] + A[1, j] * bres[1] + A[2, j] * bres[2] + pref_lin[j]
+                    vF[j] = (rj - (A[0, j] * y[0] + A[1, j] * y[1] + A[2, j] * y[2])) / dg[j]
+                    if vF[j] < lo[j] - feas_tol or vF[j] > hi[j] + feas_tol:
+                        feasible = False
+            if feasible:
+                for j in range(m):
+                    if ws[j] == 0:
+                        v[j] = min(max(vF[j], lo[j]), hi[j])
+            else:
+                alpha = 1.0
+                kblock = -1
+                for j in range(m):
+                    if ws[j] == 0:
+                        dv = vF[j] - v[j]
+                        if dv < 0:
+                            t = (lo[j] - v[j]) / dv
+                        elif dv > 0:
+                            t = (hi[j] - v[j]) / dv
+                        else:
+                            continue
+                        if t < alpha or kblock < 0 and t <= alpha:
+                            alpha = t
+                            kblock = j
+                alpha = max(alpha, 0.0)
+                for j in range(m):
+                    if ws[j] == 0:
+                        v[j] = min(max(v[j] + alpha * (vF[j] - v[j]), lo[j]), hi[j])
+                if kblock >= 0:
+                    if vF[kblock] < v[kblock] or vF[kblock] < lo[kblock]:
+                        ws[kblock] = -1
+                        v[kblock] = lo[kblock]
+                    else:
+                        ws[kblock] = 1
+                        v[kblock] = hi[kblock]
+                continue
+        # multipliers of the active bounds from the gradient g = A'(Av - b) + dg v - pref_lin
+        Av = np.zeros(3)
+        for j in range(m):
+            for k in range(3):
+                Av[k] += A[k, j] * v[j]
+        gmax = 0.0
+        worst = 0.0
+        kw = -1
+        for j in range(m):
+            g = (
+                A[0, j] * (Av[0] - b[0])
+                + A[1, j] * (Av[1] - b[1])
+                + A[2, j] * (Av[2] - b[2])
+                + dg[j] * v[j]
+                - pref_lin[j]
+            )
+            gmax = max(gmax, abs(g))
+            if lo[j] >= hi[j] or ws[j] == 0:
+                continue
+            lam = g if ws[j] < 0 else -g
+            if lam < worst:
+                worst = lam
+                kw = j
+        if kw < 0 or worst >= -dual_tol * (1.0 + gmax):
+            return v, True, it
+        ws[kw] = 0
+    return v, False, max_iter
