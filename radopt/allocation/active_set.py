@@ -111,6 +111,8 @@ class ActiveSetAllocator(Allocator):
     def _setup(self) -> None:
         sp = self.sp
         self.qp = BoxWLS(sp.A, sp.w2, sp.v_pref, sp.c)
+        # Load (or compile) the numba kernel now, so the first solve_time_us is a solve time.
+        BoxWLS(sp.A, sp.w2, sp.v_pref, sp.c).solve(0.0, np.zeros(3), -np.ones(sp.m), np.ones(sp.m))
 
     def _solve_scaled(self, b, lo, hi):
         sp = self.sp
