@@ -45,10 +45,30 @@ def _solve3(S_in, r_in):
 
 
 @njit(cache=True)
-def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol):
-    """Primal active set for min ||Av-b||^2 + sum dg v^2 - 2 pref_lin.v, lo <= v <= hi."""
+def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol, crash=False):
+    """Primal active set for min ||Av-b||^2 + sum dg v^2 - 2 pref_lin.v, lo <= v <= hi.
+
+    With crash, the start is the unconstrained optimum clipped to the bounds (its clipped
+    entries form the working set); otherwise the working set ws of the last call.
+    """
     m = A.shape[1]
     v = np.empty(m)
+    if crash:
+        S = np.eye(3)
+        Zr = np.zeros(3)
+        for j in range(m):
+            rj = A[0, j] * b[0] + A[1, j] * b[1] + A[2, j] * b[2] + pref_lin[j]
+            inv = 1.0 / dg[j]
+            for k in range(3):
+                zk = A[k, j] * inv
+                Zr[k] += zk * rj
+                for l2 in range(3):
+                    S[k, l2] += zk * A[l2, j]
+        y = _solve3(S, Zr)
+        for j in range(m):
+            rj = A[0, j] * b[0] + A[1, j] * b[1] + A[2, j] * b[2] + pref_lin[j]
+            vj = (rj - (A[0, j] * y[0] + A[1, j] * y[1] + A[2, j] * y[2])) / dg[j]
+            ws[j] = -1 if vj < lo[j] else (1 if vj > hi[j] else 0)
     for j in range(m):
         if lo[j] >= hi[j]:
             ws[j] = -1
@@ -59,9 +79,13 @@ def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol):
         else:
             v[j] = min(max(0.0, lo[j]), hi[j])
     vF = np.empty(m)
+    bres = np.empty(3)
+    S = np.empty((3, 3))
+    Zr = np.empty(3)
+    Av = np.empty(3)
     for it in range(1, max_iter + 1):
         # residual target with the fixed variables removed: bres = b - A_W v_W
-        bres = b.copy()
+        bres[0], bres[1], bres[2] = b[0], b[1], b[2]
         nfree = 0
         for j in range(m):
             if ws[j] != 0:
@@ -71,8 +95,10 @@ def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol):
                 nfree += 1
         if nfree > 0:
             # S = I + A_F diag(1/dg_F) A_F', Zr = A_F diag(1/dg_F) r
-            S = np.eye(3)
-            Zr = np.zeros(3)
+            for k in range(3):
+                Zr[k] = 0.0
+                for l2 in range(3):
+                    S[k, l2] = 1.0 if k == l2 else 0.0
             for j in range(m):
                 if ws[j] == 0:
                     rj = A[0, j] * bres[0] + A[1, j] * bres[1] + A[2, j] * bres[2] + pref_lin[j]
@@ -122,7 +148,7 @@ def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol):
                         v[kblock] = hi[kblock]
                 continue
         # multipliers of the active bounds from the gradient g = A'(Av - b) + dg v - pref_lin
-        Av = np.zeros(3)
+        Av[0], Av[1], Av[2] = 0.0, 0.0, 0.0
         for j in range(m):
             for k in range(3):
                 Av[k] += A[k, j] * v[j]
@@ -148,3 +174,90 @@ def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol):
             return v, True, it
         ws[kw] = 0
     return v, False, max_iter
+
+
+@njit(cache=True)
+def _power(c, v):
+    s = 0.0
+    for j in range(v.size):
+        s += c[j] * v[j] * v[j]
+    return s
+
+
+@njit(cache=True)
+def wls_power(
+    A,
+    w2,
+    pref_lin,
+    c,
+    budget,
+    b,
+    lo,
+    hi,
+    ws,
+    max_iter,
+    feas_tol,
+    dual_tol,
+    rel_tol,
+    max_evals,
+    crash,
+):
+    """Box WLS with the power limit sum c v^2 <= budget: multiplier search around wls_box.
+
+    Same algorithm as radopt.allocation.power_search (bracket by factors of 8, then a
+    safeguarded secant on log power vs log mu), returning the feasible end of the bracket.
+    Returns (v, ok, total inner iterations).
+    """
+    v0, ok, it = wls_box(A, w2, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol, crash)
+    total = it
+    if not ok:
+        return v0, False, total
+    p0 = _power(c, v0)
+    if not np.isfinite(budget) or p0 <= budget:
+        return v0, True, total
+    mu_lo, p_lo = 0.0, p0
+    mu_hi = 1.0
+    v_hi = v0
+    p_hi = np.inf
+    found = False
+    for _ in range(60):
+        v, ok, it = wls_box(
+            A, w2 + mu_hi * c, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol
+        )
+        total += it
+        if not ok:
+            return v0, False, total
+        p = _power(c, v)
+        if p <= budget:
+            v_hi, p_hi, found = v, p, True
+            break
+        mu_lo, p_lo = mu_hi, p
+        mu_hi *= 8.0
+    if not found:
+        return v0, False, total
+    for _ in range(max_evals):
+        if p_hi >= budget * (1.0 - rel_tol):
+            break
+        if mu_lo > 0:
+            a, bb = np.log(mu_lo), np.log(mu_hi)
+            fa, fb = np.log(p_lo / budget), np.log(p_hi / budget)
+            x = bb - fb * (bb - a) / (fb - fa) if fb != fa else 0.5 * (a + bb)
+            x = min(max(x, a + 0.05 * (bb - a)), bb - 0.05 * (bb - a))
+            mu = np.exp(x)
+        else:
+            mu = 0.5 * mu_hi
+            if p_lo > p_hi:
+                mu = mu_hi * (p_lo - budget) / (p_lo - p_hi)
+                mu = min(max(mu, 0.05 * mu_hi), 0.95 * mu_hi)
+        v, ok, it = wls_box(A, w2 + mu * c, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol)
+        total += it
+        if not ok:
+            break
+        p = _power(c, v)
+        if p <= budget:
+            mu_hi, v_hi, p_hi = mu, v, p
+        else:
+            mu_lo, p_lo = mu, p
+        if mu_hi - mu_lo <= 1e-14 * mu_hi:
+            break
+    return v_hi, True, total

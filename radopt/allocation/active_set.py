@@ -12,15 +12,19 @@ from __future__ import annotations
 import numpy as np
 
 from radopt.allocation.base import Allocator
-from radopt.allocation.power_search import solve_with_power_limit
+from radopt.allocation.power_search import MAX_EVALS, POWER_REL_TOL, solve_with_power_limit
 from radopt.allocation.result import Status
 
 try:  # the compiled kernel is optional; the NumPy route below gives the same iterates
     from radopt.allocation._wls_kernel import wls_box as _kernel
+    from radopt.allocation._wls_kernel import wls_power as _kernel_power
 except ImportError:  # pragma: no cover - numba missing
-    _kernel = None
+    _kernel = _kernel_power = None
 
 _FEAS_TOL = 1e-12
+CRASH_DISTANCE2 = 0.05**2
+"""Squared move of the scaled target beyond which the solve starts from the clipped
+unconstrained optimum instead of the last working set (scaled torques are O(1))."""
 _DUAL_TOL = 1e-12
 
 
@@ -111,10 +115,39 @@ class ActiveSetAllocator(Allocator):
     def _setup(self) -> None:
         sp = self.sp
         self.qp = BoxWLS(sp.A, sp.w2, sp.v_pref, sp.c)
+        self._b_prev = np.zeros(3)
         # Load (or compile) the numba kernel now, so the first solve_time_us is a solve time.
-        BoxWLS(sp.A, sp.w2, sp.v_pref, sp.c).solve(0.0, np.zeros(3), -np.ones(sp.m), np.ones(sp.m))
+        warm = ActiveSetAllocator.__new__(ActiveSetAllocator)
+        warm.sp, warm.qp = sp, BoxWLS(sp.A, sp.w2, sp.v_pref, sp.c)
+        warm._b_prev = np.zeros(3)
+        warm._solve_scaled(np.zeros(3), -np.ones(sp.m), np.ones(sp.m))
 
     def _solve_scaled(self, b, lo, hi):
-        sp = self.sp
-        v, ok, it = solve_with_power_limit(self.qp.solve, b, lo, hi, sp.c, sp.power_budget)
+        sp, qp = self.sp, self.qp
+        if _kernel_power is not None:
+            # Warm-start from the last working set when the target moved little (a control
+            # loop: typically 1 iteration); otherwise start from the clipped unconstrained
+            # optimum (random targets: ~11 iterations instead of ~29).
+            d = b - self._b_prev
+            crash = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > CRASH_DISTANCE2
+            self._b_prev = b
+            v, ok, it = _kernel_power(
+                qp.A,
+                sp.w2,
+                qp.pref_lin,
+                sp.c,
+                sp.power_budget,
+                b,
+                lo,
+                hi,
+                qp.ws,
+                qp.max_iter,
+                _FEAS_TOL,
+                _DUAL_TOL,
+                POWER_REL_TOL,
+                MAX_EVALS,
+                crash,
+            )
+        else:
+            v, ok, it = solve_with_power_limit(qp.solve, b, lo, hi, sp.c, sp.power_budget)
         return v, (Status.OPTIMAL if ok else Status.FAILED), it

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from abc import ABC, abstractmethod
 
@@ -29,6 +30,7 @@ class Allocator(ABC):
     def __init__(self, problem: AllocationProblem) -> None:
         self.problem = problem
         self.sp: ScaledProblem = scale_problem(problem)
+        self._box_bounds = self.sp.bounds(None)
         self._setup()
 
     def _setup(self) -> None:  # noqa: B027 - optional hook
@@ -42,19 +44,19 @@ class Allocator(ABC):
 
     def solve(self, tau_Nm, u_prev_K=None) -> AllocationResult:
         """Allocate torque tau_Nm (3,), N m; u_prev_K (n,) for the rate limit."""
+        t0 = time.perf_counter()
         tau = np.asarray(tau_Nm, dtype=float)
         if tau.shape != (3,):
             raise InputError(f"tau_Nm must have shape (3,), got {tau.shape}")
-        if not np.all(np.isfinite(tau)):
+        if not math.isfinite(tau[0]) or not math.isfinite(tau[1]) or not math.isfinite(tau[2]):
             raise InputError(f"tau_Nm must be finite, got {tau.tolist()}")
         if u_prev_K is not None:
             u_prev_K = np.asarray(u_prev_K, dtype=float)
             if u_prev_K.shape != (self.problem.n,) or not np.all(np.isfinite(u_prev_K)):
                 raise InputError(f"u_prev_K must be {self.problem.n} finite values")
         sp = self.sp
-        t0 = time.perf_counter()
         b = sp.rhs(tau)
-        lo, hi = sp.bounds(u_prev_K)
+        lo, hi = sp.bounds(u_prev_K) if u_prev_K is not None else self._box_bounds
         try:
             v, status, iters = self._solve_scaled(b, lo, hi)
         except Exception:  # noqa: BLE001 - a backend failure is a result, not a crash

@@ -31,6 +31,7 @@ class ScaledProblem:
     c: np.ndarray
     power_budget: float
     tau_fixed_Nm: np.ndarray
+    tau_gain: np.ndarray  # W_tau / tau_ref, 1/(N m)
 
     @property
     def m(self) -> int:
@@ -43,7 +44,7 @@ class ScaledProblem:
 
     def rhs(self, tau_Nm: np.ndarray) -> np.ndarray:
         """Scaled torque target b."""
-        return (self.problem.tau_weight * (tau_Nm - self.tau_fixed_Nm)) / self.tau_ref_Nm
+        return (tau_Nm - self.tau_fixed_Nm) * self.tau_gain
 
     def linear(self, b: np.ndarray) -> np.ndarray:
         """f of 0.5 v'Hv + f'v for target b."""
@@ -119,4 +120,5 @@ def scale_problem(p: AllocationProblem) -> ScaledProblem:
         c=c,
         power_budget=budget,
         tau_fixed_Nm=tau_fixed,
+        tau_gain=p.tau_weight / tau_ref,
     )
