@@ -268,9 +268,48 @@ def _cmd_allocators_list(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- dynamics ----------------------------------------------------------------------------------
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from radopt.dynamics.open_loop import load_open_loop, run_open_loop
+
+    prob = load_open_loop(args.file)
+    out = args.out or f"results/{prob.name}"
+    summary, _ = run_open_loop(prob, out, progress=not args.json and sys.stderr.isatty())
+    summary["out_dir"] = str(out)
+    if args.json:
+        _emit_json(summary)
+        return 0
+    print(
+        f"{summary['name']}: {summary['steps']} steps of {prob.dt_s:g} s "
+        f"({summary['actuator']} actuator) in {summary['wall_time_s']:.2f} s wall "
+        f"({summary['realtime_factor']:.0f}x real time)"
+    )
+    for k, v in summary.items():
+        if k not in ("name", "steps", "actuator", "wall_time_s", "realtime_factor", "figures"):
+            print(f"  {k}: {v}")
+    print(
+        f"outputs in {out}/ (summary.json, trajectory.npz, trajectory.csv, log.csv, trajectory.png)"
+    )
+    return 0
+
+
+def _add_dynamics(sub: argparse._SubParsersAction) -> None:
+    s = sub.add_parser("simulate", help="open-loop run of a command schedule in a problem file")
+    s.add_argument("file", help="problem TOML, e.g. problems/open_loop_step.toml")
+    s.add_argument("--out", default=None, help="output folder (default results/<name>)")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=_cmd_simulate)
+
+
 # --- entry point -----------------------------------------------------------------------------
 
-_REGISTRARS: list[Callable[[argparse._SubParsersAction], None]] = [_add_paper, _add_allocation]
+_REGISTRARS: list[Callable[[argparse._SubParsersAction], None]] = [
+    _add_paper,
+    _add_allocation,
+    _add_dynamics,
+]
 
 
 class _Parser(argparse.ArgumentParser):

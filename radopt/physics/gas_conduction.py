@@ -16,11 +16,15 @@ from radopt.physics.constants import BOLTZMANN_J_PER_K
 from radopt.physics.gas import Gas
 
 
-def free_molecular_htc_W_per_m2K(gas: Gas, p_Pa: Any, T_K: Any) -> Any:
-    """Free-molecular plate-to-plate heat transfer coefficient, W/(m^2 K)."""
+def free_molecular_htc_W_per_m2K(gas: Gas, p_Pa: Any, T_K: Any, alpha: Any | None = None) -> Any:
+    """Free-molecular plate-to-plate heat transfer coefficient, W/(m^2 K).
+
+    alpha overrides gas.alpha (it may be a CasADi symbol, e.g. a mismatch parameter).
+    """
     bk.require_positive("p_Pa", p_Pa)
     bk.require_positive("T_K", T_K)
-    a_eff = gas.alpha / (2.0 - gas.alpha)
+    a = gas.alpha if alpha is None else alpha
+    a_eff = a / (2.0 - a)
     energy = (gas.gamma + 1.0) / (2.0 * (gas.gamma - 1.0))
     m = gas.molecular_mass_kg
     return bk.as_output(
@@ -28,10 +32,12 @@ def free_molecular_htc_W_per_m2K(gas: Gas, p_Pa: Any, T_K: Any) -> Any:
     )
 
 
-def gap_conductance_W_per_K(gas: Gas, p_Pa: Any, T_K: Any, gap_m: Any, area_m2: Any) -> Any:
+def gap_conductance_W_per_K(
+    gas: Gas, p_Pa: Any, T_K: Any, gap_m: Any, area_m2: Any, alpha: Any | None = None
+) -> Any:
     """Gas conductance across a gap of area area_m2, W/K (Sherman interpolation)."""
     bk.require_positive("gap_m", gap_m)
     bk.require_positive("area_m2", area_m2)
-    h_fm = free_molecular_htc_W_per_m2K(gas, p_Pa, T_K)
+    h_fm = free_molecular_htc_W_per_m2K(gas, p_Pa, T_K, alpha)
     h_c = gas.thermal_conductivity_W_per_mK / gap_m
     return bk.as_output(area_m2 * h_fm / (1.0 + h_fm / h_c))

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import tomllib
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+from radopt.config import TomlReader as _Reader
 from radopt.errors import InputError
 from radopt.physics.gas import Gas, get_gas
 from radopt.physics.ted import TedParams
@@ -21,90 +21,6 @@ PROBLEMS_DIR = Path(__file__).resolve().parents[2] / "problems"
 DEFAULT_SPACECRAFT = PROBLEMS_DIR / "spacecraft" / "cubesat_3u.toml"
 
 _FACES = ("+x", "-x", "+y", "-y", "+z", "-z")
-
-
-class _Reader:
-    """Typed access to a TOML table that reports file and key path on error."""
-
-    def __init__(self, fname: str, data: dict, path: str = "") -> None:
-        self.fname, self.data, self.path = fname, data, path
-
-    def _key(self, key: str) -> str:
-        return f"{self.path}.{key}" if self.path else key
-
-    def fail(self, key: str, msg: str) -> InputError:
-        return InputError(f"{self.fname}: {self._key(key)}: {msg}")
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def sub(self, key: str, required: bool = True) -> _Reader:
-        val = self.data.get(key, None if required else {})
-        if val is None:
-            raise self.fail(key, "missing table")
-        if not isinstance(val, dict):
-            raise self.fail(key, f"expected a table, got {type(val).__name__}")
-        return _Reader(self.fname, val, self._key(key))
-
-    def items(self, key: str) -> list[_Reader]:
-        val = self.data.get(key)
-        if not isinstance(val, list) or not val:
-            raise self.fail(key, "expected a non-empty array of tables")
-        out = []
-        for i, v in enumerate(val):
-            if not isinstance(v, dict):
-                raise InputError(f"{self.fname}: {self._key(key)}[{i}]: expected a table")
-            out.append(_Reader(self.fname, v, f"{self._key(key)}[{i}]"))
-        return out
-
-    def number(
-        self,
-        key: str,
-        default: float | None = None,
-        *,
-        positive: bool = False,
-        lo: float | None = None,
-        hi: float | None = None,
-    ) -> float:
-        if key not in self.data:
-            if default is None:
-                raise self.fail(key, "missing")
-            return float(default)
-        val = self.data[key]
-        if isinstance(val, bool) or not isinstance(val, int | float):
-            raise self.fail(key, f"expected a number, got {val!r}")
-        val = float(val)
-        if not np.isfinite(val):
-            raise self.fail(key, f"must be finite, got {val!r}")
-        if positive and val <= 0:
-            raise self.fail(key, f"must be > 0, got {val!r}")
-        if lo is not None and val < lo:
-            raise self.fail(key, f"must be >= {lo:g}, got {val!r}")
-        if hi is not None and val > hi:
-            raise self.fail(key, f"must be <= {hi:g}, got {val!r}")
-        return val
-
-    def vector(self, key: str, n: int, default: Any = None) -> np.ndarray:
-        if key not in self.data:
-            if default is None:
-                raise self.fail(key, "missing")
-            return np.asarray(default, dtype=float)
-        val = self.data[key]
-        try:
-            arr = np.asarray(val, dtype=float)
-        except (TypeError, ValueError):
-            raise self.fail(key, f"expected {n} numbers, got {val!r}") from None
-        if arr.shape != (n,):
-            raise self.fail(key, f"expected {n} numbers, got {val!r}")
-        if not np.all(np.isfinite(arr)):
-            raise self.fail(key, f"must be finite, got {val!r}")
-        return arr
-
-    def string(self, key: str, default: str | None = None) -> str:
-        val = self.data.get(key, default)
-        if not isinstance(val, str):
-            raise self.fail(key, f"expected a string, got {val!r}")
-        return val
 
 
 def _inertia(r: _Reader) -> np.ndarray:

@@ -1,0 +1,224 @@
+"""One CasADi model of attitude + vane/TED thermal dynamics + disturbances: f(x, u, p).
+
+State x (thermal actuator, n = number of pairs):
+  [q0..q3, wx, wy, wz, T_a (n), T_b (n)]  — quaternion, body rate (rad/s), vane temperatures (K);
+  vane a of each pair is the one that is hot for dT = T_a - T_b > 0 (force along +direction).
+Controls u: signed TED currents (A), either one per TED ("ted": [I_a (n), I_b (n)]) or the
+reduced form ("pair": one command i per pair with I_a = +i, I_b = -i; a positive command heats
+vane a and cools vane b).
+Parameters p: radopt.dynamics.params.ModelParams as a vector.
+
+Each vane (heat capacity C) obeys
+  C dT_v/dt = S I T_v + R I^2/2 - K (T_v - T_s)              (TED, radopt.physics.ted)
+              - G_gas (T_v - T_partner)                        (rarefied gas, Sherman)
+              - eps_gap sigma A (T_v^4 - T_partner^4)          (radiation across the gap)
+              - eps sigma A (T_v^4 - T_s^4)                    (radiation to the chamber wall)
+The chamber is sealed: its number density is fixed by the fill pressure at the nominal sink
+temperature, so the gas pressure follows the gas temperature (T_a + T_b)/2, which sets the
+mean free path, the Knudsen number and the force (radopt.physics.forces).
+
+The idealised actuator ("ideal") has x = [q, w] and u = body torque (N m), no thermal states.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from radopt.dynamics.disturbances import gravity_gradient_torque_body, srp_force_torque_body
+from radopt.dynamics.params import ModelParams, unpack
+from radopt.dynamics.quaternion import quat_derivative, rotation_matrix_body_to_inertial
+from radopt.errors import InputError
+from radopt.physics.constants import STEFAN_BOLTZMANN_W_PER_M2_K4 as SIGMA
+from radopt.physics.forces import pair_force_N
+from radopt.physics.gas_conduction import gap_conductance_W_per_K
+from radopt.physics.mean_free_path import mean_free_path_vhs_m
+from radopt.spacecraft.geometry import torque_arms
+from radopt.spacecraft.model import Spacecraft
+
+ACTUATORS = ("thermal", "ideal")
+CONTROLS = ("pair", "ted")
+
+
+@dataclass(frozen=True)
+class ModelOutputs:
+    """Names of the model's output function y(x, u, p), in order."""
+
+    names: tuple[str, ...]
+    sizes: tuple[int, ...]
+
+
+class AttitudeModel:
+    """The CasADi model. Build once; f, outputs and their Jacobians are CasADi Functions."""
+
+    def __init__(
+        self, sc: Spacecraft, actuator: str = "thermal", controls: str = "pair", srp: bool = True
+    ) -> None:
+        if actuator not in ACTUATORS:
+            raise InputError(f"actuator must be one of {ACTUATORS}, got {actuator!r}")
+        if controls not in CONTROLS:
+            raise InputError(f"controls must be one of {CONTROLS}, got {controls!r}")
+        self.sc, self.actuator, self.controls, self.srp = sc, actuator, controls, srp
+        n = sc.n_pairs
+        self.n_pairs = n
+        self.nx = 7 + (2 * n if actuator == "thermal" else 0)
+        self.nu = 3 if actuator == "ideal" else (n if controls == "pair" else 2 * n)
+        self.np = ModelParams.size()
+        x = ca.SX.sym("x", self.nx)
+        u = ca.SX.sym("u", self.nu)
+        p = ca.SX.sym("p", self.np)
+        P = unpack(p)
+        q, w = x[0:4], x[4:7]
+        J = ca.reshape(P["inertia_kgm2"], 3, 3).T  # row-major in the vector
+        R = rotation_matrix_body_to_inertial(q)
+        tau_dist = P["torque_const_Nm"]
+        if srp:
+            sun_B = ca.mtimes(R.T, P["sun_I"])
+            _, tau_srp = srp_force_torque_body(
+                sun_B,
+                sc.dimensions_m,
+                sc.surface.specular,
+                sc.surface.diffuse,
+                sc.surface.cp_offset_m - sc.com_offset_m,
+                P["srp_pressure_N_per_m2"],
+            )
+        else:
+            tau_srp = ca.SX.zeros(3)
+        nadir_B = ca.mtimes(R.T, P["nadir_I"])
+        tau_gg = gravity_gradient_torque_body(J, nadir_B, P["gravity_gradient_gain_per_s2"])
+        tau_dist = tau_dist + tau_srp + tau_gg
+        outs: dict[str, ca.SX] = {}
+        if actuator == "ideal":
+            tau_act = u
+            xdot_th = []
+        else:
+            tau_act, xdot_th, outs = self._thermal(x, u, P)
+        tau = tau_act + tau_dist
+        wdot = ca.solve(J, tau - ca.cross(w, ca.mtimes(J, w)))
+        xdot = ca.vertcat(quat_derivative(q, w), wdot, *xdot_th)
+        self.f = ca.Function("f", [x, u, p], [xdot], ["x", "u", "p"], ["xdot"])
+        y = {"torque_Nm": tau_act, "disturbance_torque_Nm": tau_dist, "srp_torque_Nm": tau_srp}
+        y.update(outs)
+        self.output_names = tuple(y)
+        self.output_sizes = tuple(int(v.numel()) for v in y.values())
+        self.outputs = ca.Function(
+            "y", [x, u, p], list(y.values()), ["x", "u", "p"], list(y.keys())
+        )
+        self._x, self._u, self._p, self._xdot = x, u, p, xdot
+
+    # -- thermal actuator -------------------------------------------------------------------
+    def _thermal(self, x, u, P):
+        sc, n = self.sc, self.n_pairs
+        Ta, Tb = x[7 : 7 + n], x[7 + n : 7 + 2 * n]
+        if self.controls == "pair":
+            Ia, Ib = u, -u
+        else:
+            Ia, Ib = u[0:n], u[n : 2 * n]
+        Ts = P["sink_temperature_K"]
+        T_fill = sc.sink_temperature_K
+        arms = torque_arms(sc)  # (3, n)
+        F, Kn, dTa, dTb = [], [], [], []
+        Pa, Pb, Qsink = [], [], []
+        for i, pair in enumerate(sc.pairs):
+            g, v, ted = pair.gas, pair.vane, pair.ted
+            ta, tb, ia, ib = Ta[i], Tb[i], Ia[i], Ib[i]
+            T_gas = 0.5 * (ta + tb)
+            p_gas = pair.pressure_Pa * T_gas / T_fill  # sealed chamber: fixed number density
+            lam = mean_free_path_vhs_m(T_gas, p_gas, g.diameter_ref_m, g.omega, g.T_ref_K)
+            d_m = g.diameter_ref_m * (g.T_ref_K / T_gas) ** ((g.omega - 0.5) / 2.0)
+            alpha = ca.fmin(g.alpha * P["alpha_scale"], 1.0)
+            dT = ta - tb
+            f_i = P["force_gain"] * pair_force_N(
+                dT,
+                length_m=v.length_m,
+                width_m=v.width_m,
+                gap_m=v.gap_m,
+                mean_free_path_m=lam,
+                alpha=alpha,
+                diameter_m=d_m,
+                x=pair.x,
+                beta=pair.beta,
+            )
+            F.append(f_i)
+            Kn.append(lam / v.gap_m)
+            A = v.area_m2
+            eps = v.emissivity
+            eps_gap = 0.0 if eps == 0 else 1.0 / (2.0 / eps - 1.0)
+            G = P["gap_conductance_scale"] * gap_conductance_W_per_K(
+                g, p_gas, T_gas, v.gap_m, A, alpha
+            )
+            K = P["ted_conductance_scale"] * ted.conductance_W_per_K
+            S, Rr = ted.seebeck_V_per_K, ted.resistance_ohm
+            q_gap = G * dT + eps_gap * SIGMA * A * (ta**4 - tb**4)
+            wall_a = eps * SIGMA * A * (ta**4 - Ts**4)
+            wall_b = eps * SIGMA * A * (tb**4 - Ts**4)
+            qa = S * ia * ta + 0.5 * Rr * ia**2 - K * (ta - Ts)
+            qb = S * ib * tb + 0.5 * Rr * ib**2 - K * (tb - Ts)
+            C = v.heat_capacity_J_per_K
+            dTa.append((qa - q_gap - wall_a) / C)
+            dTb.append((qb + q_gap - wall_b) / C)
+            Pa.append(S * ia * (ta - Ts) + Rr * ia**2)
+            Pb.append(S * ib * (tb - Ts) + Rr * ib**2)
+            # heat into the structure: TED sink side plus wall radiation
+            Qsink.append(
+                -S * ia * Ts
+                + 0.5 * Rr * ia**2
+                + K * (ta - Ts)
+                - S * ib * Ts
+                + 0.5 * Rr * ib**2
+                + K * (tb - Ts)
+                + wall_a
+                + wall_b
+            )
+        F = ca.vertcat(*F)
+        tau = ca.mtimes(ca.DM(arms), F)
+        power = ca.vertcat(*Pa, *Pb)
+        outs = {
+            "force_N": F,
+            "knudsen": ca.vertcat(*Kn),
+            "dT_K": Ta - Tb,
+            "ted_power_W": power,
+            "power_W": ca.sum1(power),
+            "heat_to_sink_W": ca.sum1(ca.vertcat(*Qsink)),
+            "currents_A": ca.vertcat(Ia, Ib),
+        }
+        return tau, dTa + dTb, outs
+
+    # -- helpers ------------------------------------------------------------------------------
+    def nominal_params(self, **overrides) -> ModelParams:
+        """ModelParams with this spacecraft's inertia and sink temperature."""
+        base = ModelParams(
+            inertia_kgm2=self.sc.inertia_kgm2, sink_temperature_K=self.sc.sink_temperature_K
+        )
+        return base.with_(**overrides) if overrides else base
+
+    def initial_state(
+        self, q=(1.0, 0.0, 0.0, 0.0), w_radps=(0.0, 0.0, 0.0), T_K: float | None = None
+    ) -> np.ndarray:
+        """State vector with all vanes at T_K (default: the sink temperature)."""
+        x = np.zeros(self.nx)
+        x[0:4] = q
+        x[4:7] = w_radps
+        if self.actuator == "thermal":
+            x[7:] = self.sc.sink_temperature_K if T_K is None else T_K
+        return x
+
+    def state_index(self) -> dict[str, slice]:
+        """Slices of the state vector by name."""
+        n = self.n_pairs
+        idx = {"q": slice(0, 4), "w_radps": slice(4, 7)}
+        if self.actuator == "thermal":
+            idx["T_a_K"] = slice(7, 7 + n)
+            idx["T_b_K"] = slice(7 + n, 7 + 2 * n)
+        return idx
+
+    def evaluate_outputs(self, x, u, p) -> dict[str, np.ndarray]:
+        """Outputs at one point as NumPy arrays."""
+        vals = self.outputs(x, u, p)
+        if not isinstance(vals, (list, tuple)):
+            vals = [vals]
+        return {
+            k: np.asarray(v.full()).ravel() for k, v in zip(self.output_names, vals, strict=True)
+        }

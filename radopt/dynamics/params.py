@@ -1,0 +1,80 @@
+"""Parameters that may differ between the controller's model and the plant (model mismatch).
+
+They travel as the vector p of the CasADi model f(x, u, p); ModelParams names each entry.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+
+import numpy as np
+
+from radopt.errors import InputError
+from radopt.physics.constants import SOLAR_PRESSURE_1AU_N_PER_M2
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """Model parameters (SI). Scales are dimensionless multipliers on the nominal values."""
+
+    force_gain: float = 1.0
+    inertia_kgm2: np.ndarray = field(default_factory=lambda: np.diag([0.04198, 0.04198, 0.006667]))
+    alpha_scale: float = 1.0
+    gap_conductance_scale: float = 1.0
+    ted_conductance_scale: float = 1.0
+    sink_temperature_K: float = 293.15
+    sun_I: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
+    srp_pressure_N_per_m2: float = SOLAR_PRESSURE_1AU_N_PER_M2
+    nadir_I: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -1.0]))
+    gravity_gradient_gain_per_s2: float = 0.0
+    torque_const_Nm: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self) -> None:
+        J = np.asarray(self.inertia_kgm2, dtype=float)
+        if J.shape == (3,):
+            J = np.diag(J)
+        object.__setattr__(self, "inertia_kgm2", J)
+        for name in ("sun_I", "nadir_I", "torque_const_Nm"):
+            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
+        for name in (
+            "force_gain",
+            "alpha_scale",
+            "gap_conductance_scale",
+            "ted_conductance_scale",
+            "sink_temperature_K",
+        ):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise InputError(f"model parameter {name} must be > 0, got {v!r}")
+        s = np.linalg.norm(self.sun_I)
+        if not abs(s - 1.0) < 1e-6:
+            raise InputError(f"model parameter sun_I must be a unit vector (norm {s:.3g})")
+
+    @staticmethod
+    def size() -> int:
+        """Length of the parameter vector."""
+        return len(ModelParams().to_vector())
+
+    def to_vector(self) -> np.ndarray:
+        """Flatten in field order (inertia row-major)."""
+        parts = [
+            np.atleast_1d(np.asarray(getattr(self, f.name), dtype=float)).ravel()
+            for f in fields(self)
+        ]
+        return np.concatenate(parts)
+
+    def with_(self, **kw) -> ModelParams:
+        """Copy with some fields replaced."""
+        return replace(self, **kw)
+
+
+def unpack(p) -> dict:
+    """Slice a parameter vector (NumPy or CasADi) into named pieces, in field order."""
+    out = {}
+    k = 0
+    template = ModelParams()
+    for f in fields(ModelParams):
+        n = np.atleast_1d(np.asarray(getattr(template, f.name))).size
+        out[f.name] = p[k] if n == 1 else p[k : k + n]
+        k += n
+    return out
