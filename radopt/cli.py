@@ -303,12 +303,79 @@ def _add_dynamics(sub: argparse._SubParsersAction) -> None:
     s.set_defaults(func=_cmd_simulate)
 
 
+# --- trajectory optimisation ---------------------------------------------------------------------
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from radopt.ocp import load_ocp, solve_ocp, write_outputs
+
+    prob = load_ocp(args.file)
+    out = Path(args.out or f"results/{prob.name}")
+    out.mkdir(parents=True, exist_ok=True)
+    if not args.json:
+        print(
+            f"solving {prob.name} ({prob.objective}, {prob.intervals} intervals, "
+            f"{prob.model.actuator} actuator); IPOPT log: {out / 'ipopt.log'}",
+            flush=True,
+        )
+    res = solve_ocp(prob, log_file=out / "ipopt.log")
+    if res.status == "solved" and prob.compare_eigenaxis and prob.maneuver == "slew":
+        eig = solve_ocp(prob, eigenaxis=True, log_file=out / "ipopt_eigenaxis.log")
+        res.eigenaxis = {
+            "status": eig.status,
+            "final_time_s": eig.final_time_s,
+            "solve_time_s": eig.solve_time_s,
+            "time_ratio_eigenaxis_over_free": eig.final_time_s / res.final_time_s,
+        }
+    write_outputs(prob, res, out)
+    d = res.to_dict()
+    d["resim"] = {k: v for k, v in res.resim.items() if not k.startswith("_")}
+    d["out_dir"] = str(out)
+    if args.json:
+        _emit_json(d)
+    else:
+        print(
+            f"status {res.status} ({res.solver_status}) after {res.iterations} iterations, "
+            f"{res.solve_time_s:.1f} s"
+        )
+        if res.status == "solved":
+            r = d["resim"]
+            att = r["final_attitude_error_arcsec"]
+            print(
+                f"final time {res.final_time_s:.2f} s; re-simulated: attitude error "
+                f"{'n/a' if att is None else f'{att:.3g} arcsec'}, rate error "
+                f"{r['final_rate_error_radps']:.3g} rad/s, worst limit excess "
+                f"{100 * r['max_violation_rel']:.3g} %"
+            )
+            if res.eigenaxis:
+                print(
+                    f"eigenaxis manoeuvre: {res.eigenaxis['final_time_s']:.2f} s "
+                    f"({res.eigenaxis['time_ratio_eigenaxis_over_free']:.3f}x the free "
+                    "minimum time)"
+                )
+        for msg in res.diagnosis:
+            print(f"  {msg}")
+        print(f"outputs in {out}/")
+    return 0 if res.status == "solved" else 1
+
+
+def _add_ocp(sub: argparse._SubParsersAction) -> None:
+    s = sub.add_parser("solve", help="optimise a slew or spin-up, then re-simulate it")
+    s.add_argument("file", help="problem TOML, e.g. problems/slew_90deg.toml")
+    s.add_argument("--out", default=None, help="output folder (default results/<name>)")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=_cmd_solve)
+
+
 # --- entry point -----------------------------------------------------------------------------
 
 _REGISTRARS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_paper,
     _add_allocation,
     _add_dynamics,
+    _add_ocp,
 ]
 
 

@@ -34,7 +34,7 @@ from radopt.errors import InputError
 from radopt.physics.constants import STEFAN_BOLTZMANN_W_PER_M2_K4 as SIGMA
 from radopt.physics.forces import pair_force_N
 from radopt.physics.gas_conduction import gap_conductance_W_per_K
-from radopt.physics.mean_free_path import mean_free_path_vhs_m
+from radopt.physics.mean_free_path import mean_free_path_hard_sphere_m, mean_free_path_vhs_m
 from radopt.spacecraft.geometry import torque_arms
 from radopt.spacecraft.model import Spacecraft
 
@@ -126,8 +126,14 @@ class AttitudeModel:
             ta, tb, ia, ib = Ta[i], Tb[i], Ia[i], Ib[i]
             T_gas = 0.5 * (ta + tb)
             p_gas = pair.pressure_Pa * T_gas / T_fill  # sealed chamber: fixed number density
-            lam = mean_free_path_vhs_m(T_gas, p_gas, g.diameter_ref_m, g.omega, g.T_ref_K)
-            d_m = g.diameter_ref_m * (g.T_ref_K / T_gas) ** ((g.omega - 0.5) / 2.0)
+            if g.is_hard_sphere:
+                # fixed number density and diameter: lambda does not depend on T (keeps the
+                # expression graph, and the optimiser's derivatives, small)
+                d_m = g.diameter_ref_m
+                lam = mean_free_path_hard_sphere_m(T_fill, pair.pressure_Pa, d_m)
+            else:
+                lam = mean_free_path_vhs_m(T_gas, p_gas, g.diameter_ref_m, g.omega, g.T_ref_K)
+                d_m = g.diameter_ref_m * (g.T_ref_K / T_gas) ** ((g.omega - 0.5) / 2.0)
             alpha = ca.fmin(g.alpha * P["alpha_scale"], 1.0)
             dT = ta - tb
             f_i = P["force_gain"] * pair_force_N(

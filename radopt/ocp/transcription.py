@@ -1,0 +1,342 @@
+"""Direct multiple shooting (or collocation) of a slew / spin-up OCP on the one CasADi model.
+
+All decision variables are scaled to O(1): quaternions as they are, rates by a reference
+rate, vane temperatures as (T - T_s)/dT_max, pair currents by the current that holds dT_max in
+steady state, the final time by its initial guess. Path limits hold at every node and at every
+integrator sub-step (RK4) or collocation point, tightened by the problem's margin, so that the
+re-simulated trajectory stays inside them between nodes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from radopt.allocation.attainable import max_torque_along
+from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
+from radopt.ocp.problem import OcpProblem
+from radopt.spacecraft.geometry import effectiveness_matrix_Nm_per_K
+from radopt.spacecraft.thermal import spacecraft_thermal, steady_pair_current_A
+
+EPS_U = 1e-4
+"""Weight of the control-smoothing term added to the minimum-time objective (scaled units)."""
+
+
+@dataclass
+class Scaling:
+    """Affine maps between physical and scaled (O(1)) variables."""
+
+    x_off: np.ndarray
+    x_sc: np.ndarray
+    u_sc: np.ndarray
+    T_ref: float
+
+
+def rk4_step(f, nx, nu, npar, M):
+    """Function (x, u, p, h) -> (x_next, states at the M sub-steps) by M RK4 sub-steps."""
+    x = ca.SX.sym("x", nx)
+    u = ca.SX.sym("u", nu)
+    p = ca.SX.sym("p", npar)
+    h = ca.SX.sym("h")
+    dt = h / M
+    xs = []
+    xk = x
+    for _ in range(M):
+        k1 = f(xk, u, p)
+        k2 = f(xk + dt / 2 * k1, u, p)
+        k3 = f(xk + dt / 2 * k2, u, p)
+        k4 = f(xk + dt * k3, u, p)
+        xk = xk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        xs.append(xk)
+    return ca.Function("Phi", [x, u, p, h], [xk, ca.horzcat(*xs)])
+
+
+def axis_authority_Nm(p: OcpProblem, axis_B: np.ndarray) -> float:
+    """Largest torque along a body axis within the dT box (LP), N m (ideal: the box)."""
+    if p.model.actuator == "ideal":
+        a = np.abs(axis_B)
+        with np.errstate(divide="ignore"):
+            return float(np.min(np.where(a > 0, p.limits.torque_max_Nm / a, np.inf)))
+    B = effectiveness_matrix_Nm_per_K(p.spacecraft)
+    return max_torque_along(B, np.full(B.shape[1], p.limits.dT_max_K), axis_B)
+
+
+def time_guess_s(p: OcpProblem) -> float:
+    """Initial guess of the final time from a rigid bang-bang estimate plus thermal lag."""
+    J = p.params.inertia_kgm2
+    if p.maneuver == "slew":
+        e = p.rotation_axis_body
+        Je = float(e @ J @ e)
+        tau = axis_authority_Nm(p, e)
+        t = 2.0 * np.sqrt(max(p.rotation_angle_rad, 1e-6) * Je / tau)
+    else:
+        dw = p.w_target_radps - p.w0_radps
+        e = dw / np.linalg.norm(dw)
+        tau = axis_authority_Nm(p, e)
+        t = float(np.linalg.norm(J @ dw)) / tau
+    lag = 0.0 if p.model.actuator == "ideal" else 120.0
+    return 1.3 * t + lag
+
+
+def make_scaling(p: OcpProblem, T_guess: float) -> Scaling:
+    """Scaling of states, controls and time for problem p."""
+    m = p.model
+    x_off = np.zeros(m.nx)
+    x_sc = np.ones(m.nx)
+    w_ref = max(
+        np.linalg.norm(p.w_target_radps),
+        np.linalg.norm(p.w0_radps),
+        2.0 * p.rotation_angle_rad / T_guess if p.maneuver == "slew" else 0.0,
+        1e-4,
+    )
+    x_sc[4:7] = w_ref
+    if m.actuator == "thermal":
+        x_off[7:] = p.params.sink_temperature_K
+        x_sc[7:] = p.limits.dT_max_K
+        ths = spacecraft_thermal(p.spacecraft)
+        I_hold = max(
+            float(steady_pair_current_A(th, p.limits.dT_max_K, p.spacecraft.sink_temperature_K))
+            for th in ths
+        )
+        u_sc = np.full(m.nu, min(max(I_hold, 1e-3), p.limits.current_max_A))
+    else:
+        u_sc = p.limits.torque_max_Nm.astype(float)
+    return Scaling(x_off, x_sc, u_sc, T_guess)
+
+
+def eigenaxis_guess(p: OcpProblem, T: float, N: int) -> tuple[np.ndarray, np.ndarray]:
+    """States (N+1, nx) along a smooth eigenaxis profile and zero controls (N, nu)."""
+    m = p.model
+    X = np.tile(m.initial_state(p.q0, p.w0_radps, p.params.sink_temperature_K), (N + 1, 1))
+    tau = np.linspace(0, 1, N + 1)
+    s = 3 * tau**2 - 2 * tau**3
+    ds = (6 * tau - 6 * tau**2) / T
+    if p.maneuver == "slew":
+        e, th = p.rotation_axis_body, p.rotation_angle_rad
+        for k in range(N + 1):
+            X[k, 0:4] = quat_multiply(p.q0, quat_from_axis_angle(e, th * s[k]))
+            X[k, 4:7] = e * th * ds[k]
+    else:
+        w = p.w0_radps[None, :] + np.outer(s, p.w_target_radps - p.w0_radps)
+        X[:, 4:7] = w
+        for k in range(N + 1):
+            if k:
+                wm = 0.5 * (w[k] + w[k - 1])
+                n = np.linalg.norm(wm)
+                if n > 0:
+                    X[k, 0:4] = quat_multiply(X[k - 1, 0:4], quat_from_axis_angle(wm, n * T / N))
+                else:
+                    X[k, 0:4] = X[k - 1, 0:4]
+    return X, np.zeros((N, m.nu))
+
+
+@dataclass
+class Transcription:
+    """The built NLP (CasADi Opti) and handles to its variables."""
+
+    opti: ca.Opti
+    Z: ca.MX
+    V: ca.MX
+    tz: ca.MX | None
+    T: ca.MX
+    X: ca.MX
+    U: ca.MX
+    scaling: Scaling
+    slacks: dict  # limit group -> relative slack variable (elastic problems only)
+
+
+def interval_function(p: OcpProblem, sc: Scaling, method: str) -> tuple[ca.Function, int, int]:
+    """SX function of one interval in scaled variables, mapped over all intervals later.
+
+    Inputs (z_k, v_k, T[, collocation states]); outputs the scaled state at the interval end
+    (shooting) or the collocation defects, and the path values at every checked point:
+    per point [(T_a - T_b)/dT_max (n), power/P_max (1), Kn/Kn_high (n), Kn/Kn_low (n)].
+    """
+    m, N, M = p.model, p.intervals, p.substeps
+    z = ca.SX.sym("z", m.nx)
+    v = ca.SX.sym("v", m.nu)
+    T = ca.SX.sym("T")
+    xo, xs = ca.DM(sc.x_off), ca.DM(sc.x_sc)
+    x = xo + xs * z
+    u = ca.DM(sc.u_sc) * v
+    h = T / N
+    pv = ca.DM(p.params.to_vector())
+    thermal = m.actuator == "thermal"
+    lim = p.limits
+
+    def path_vals(xp):
+        if not thermal:
+            return []
+        n = m.n_pairs
+        y = m.outputs(xp, u, pv)
+        names = m.output_names
+        kn = y[names.index("knudsen")]
+        return [
+            (xp[7 : 7 + n] - xp[7 + n : 7 + 2 * n]) / lim.dT_max_K,
+            y[names.index("power_W")] / lim.power_max_W,
+            kn / lim.knudsen[1],
+            kn / lim.knudsen[0],
+        ]
+
+    if method == "multiple_shooting":
+        Phi = rk4_step(m.f, m.nx, m.nu, m.np, M)
+        x_end, x_sub = Phi(x, u, pv, h)
+        pts = [x] + [x_sub[:, j] for j in range(M)]
+        rows = sum((path_vals(xp) for xp in pts), [])
+        outs = [(x_end - xo) / xs, ca.vertcat(*rows) if rows else ca.SX.zeros(0)]
+        fun = ca.Function("interval", [z, v, T], outs)
+        return fun, len(pts), 0
+    degree = 3
+    tau = np.append(0, ca.collocation_points(degree, "legendre"))
+    C = np.zeros((degree + 1, degree + 1))
+    D = np.zeros(degree + 1)
+    for j in range(degree + 1):
+        coeff = np.poly1d([1.0])
+        for r in range(degree + 1):
+            if r != j:
+                coeff *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
+        D[j] = coeff(1.0)
+        dcoeff = np.polyder(coeff)
+        for r in range(degree + 1):
+            C[j, r] = dcoeff(tau[r])
+    zc = ca.SX.sym("zc", m.nx, degree)
+    xc = ca.repmat(xo, 1, degree) + ca.repmat(xs, 1, degree) * zc
+    defects = []
+    x_end = D[0] * x
+    for j in range(1, degree + 1):
+        xp = C[0, j] * x
+        for r in range(degree):
+            xp = xp + C[r + 1, j] * xc[:, r]
+        defects.append((h * m.f(xc[:, j - 1], u, pv) - xp) / xs)
+        x_end = x_end + D[j] * xc[:, j - 1]
+    pts = [x] + [xc[:, j] for j in range(degree)]
+    rows = sum((path_vals(xp) for xp in pts), [])
+    outs = [(x_end - xo) / xs, ca.vertcat(*rows) if rows else ca.SX.zeros(0), ca.vertcat(*defects)]
+    fun = ca.Function("interval", [z, v, T, ca.reshape(zc, -1, 1)], outs)
+    return fun, len(pts), degree
+
+
+def build(
+    p: OcpProblem,
+    T_guess: float,
+    *,
+    eigenaxis: bool = False,
+    elastic: bool = False,
+    guess: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Transcription:
+    """Build the NLP. elastic adds one relative slack per limit group (for the diagnosis)."""
+    m, N = p.model, p.intervals
+    sc = make_scaling(p, T_guess)
+    opti = ca.Opti()
+    Z = opti.variable(m.nx, N + 1)
+    V = opti.variable(m.nu, N)
+    xo, xs = ca.DM(sc.x_off), ca.DM(sc.x_sc)
+    X = ca.repmat(xo, 1, N + 1) + ca.repmat(xs, 1, N + 1) * Z
+    U = ca.repmat(ca.DM(sc.u_sc), 1, N) * V
+    Xg, Ug = guess if guess is not None else eigenaxis_guess(p, T_guess, N)
+    Zg = ((Xg - sc.x_off) / sc.x_sc).T
+    opti.set_initial(Z, Zg)
+    opti.set_initial(V, (Ug / sc.u_sc).T)
+    if p.objective == "min_time":
+        tz = opti.variable()
+        T = sc.T_ref * tz
+        opti.subject_to(opti.bounded(0.02, tz, p.max_time_s / sc.T_ref))
+        opti.set_initial(tz, 1.0)
+    else:
+        tz = None
+        T = ca.MX(p.final_time_s)
+    pv = ca.DM(p.params.to_vector())
+    lim = p.limits
+    mg = 1.0 - lim.margin
+    slacks: dict = {}
+
+    def slack(name):
+        if not elastic:
+            return 0
+        if name not in slacks:
+            s = opti.variable()
+            opti.subject_to(s >= 0)
+            opti.set_initial(s, 0.1)
+            slacks[name] = s
+        return slacks[name]
+
+    x0 = m.initial_state(p.q0, p.w0_radps, p.params.sink_temperature_K)
+    opti.subject_to(Z[:, 0] == (x0 - sc.x_off) / sc.x_sc)
+    thermal = m.actuator == "thermal"
+    # control box: TED current or body torque
+    ub = (lim.current_max_A * mg / sc.u_sc) if thermal else (lim.torque_max_Nm * mg / sc.u_sc)
+    ub = ca.vec(ca.repmat(ca.DM(ub), 1, N))
+    s_u = slack("current" if thermal else "torque")
+    opti.subject_to(opti.bounded(-ub * (1 + s_u), ca.vec(V), ub * (1 + s_u)))
+    # dynamics and path limits, one mapped interval function
+    fun, npts, degree = interval_function(p, sc, p.method)
+    fmap = fun.map(N, "thread", 2)  # two cores on the target machine
+    Trow = ca.repmat(T, 1, N)
+    if degree:
+        Zc = opti.variable(m.nx * degree, N)
+        opti.set_initial(Zc, np.repeat(Zg[:, :N], degree, axis=0))
+        z_end, P, defects = fmap(Z[:, :N], V, Trow, Zc)
+        opti.subject_to(ca.vec(defects) == 0)
+    else:
+        z_end, P = fmap(Z[:, :N], V, Trow)
+    opti.subject_to(ca.vec(Z[:, 1:] - z_end) == 0)
+    powers = None
+    if thermal:
+        n = m.n_pairs
+        per = 3 * n + 1
+        dz = ca.vertcat(*[P[j * per : j * per + n, :] for j in range(npts)])
+        powers = ca.vertcat(*[P[j * per + n, :] for j in range(npts)])
+        kn_hi = ca.vertcat(*[P[j * per + n + 1 : j * per + 2 * n + 1, :] for j in range(npts)])
+        kn_lo = ca.vertcat(*[P[j * per + 2 * n + 1 : (j + 1) * per, :] for j in range(npts)])
+        s_dt = slack("dT")
+        opti.subject_to(opti.bounded(-mg * (1 + s_dt), ca.vec(dz), mg * (1 + s_dt)))
+        opti.subject_to(ca.vec(powers) <= mg * (1 + slack("power")))
+        s_kn = slack("knudsen")
+        opti.subject_to(ca.vec(kn_hi) <= mg * (1 + s_kn))
+        opti.subject_to(ca.vec(kn_lo) >= (2 - mg) * (1 - s_kn))
+    # terminal conditions
+    xN = X[:, N]
+    if p.maneuver == "slew":
+        qt = p.q_target
+        qc = ca.DM([qt[0], -qt[1], -qt[2], -qt[3]])
+        qe = quat_multiply(qc, xN[0:4])
+        opti.subject_to(qe[1:4] == 0)
+        opti.subject_to(qe[0] >= 0.5)  # the short way: no unwinding
+    opti.subject_to((xN[4:7] - ca.DM(p.w_target_radps)) / sc.x_sc[4] == 0)
+    if thermal:
+        y = m.outputs(xN, ca.DM.zeros(m.nu), pv)
+        tau_scale = axis_authority_Nm(p, np.array([0.0, 0.0, 1.0]))
+        opti.subject_to(y[m.output_names.index("torque_Nm")] / tau_scale == 0)
+    if eigenaxis and p.maneuver == "slew":
+        e = p.rotation_axis_body
+        e1 = np.cross(e, [1.0, 0, 0] if abs(e[0]) < 0.9 else [0, 1.0, 0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(e, e1)
+        q0c = ca.DM([p.q0[0], -p.q0[1], -p.q0[2], -p.q0[3]])
+        for k in range(1, N):
+            qr = quat_multiply(q0c, X[0:4, k])
+            opti.subject_to(ca.dot(ca.DM(e1), qr[1:4]) == 0)
+            opti.subject_to(ca.dot(ca.DM(e2), qr[1:4]) == 0)
+    # objective
+    reg = EPS_U * ca.sumsqr(V) / N
+    if elastic:
+        J = sum(slacks.values()) + reg
+        if tz is not None:
+            s_t = slack("time")
+            opti.subject_to(tz <= p.max_time_s / sc.T_ref * (1 + s_t))
+            J = J + s_t + 1e-3 * tz
+    elif p.objective == "min_time":
+        J = tz + reg
+    elif p.objective == "min_energy":
+        # electrical energy / (P_max T): mean of the power at the interval starts
+        J = (ca.sum2(powers[0, :]) / N if thermal else ca.sumsqr(V) / N) + reg
+    else:  # min_peak_power
+        s_pk = opti.variable()
+        if thermal:
+            opti.subject_to(ca.vec(powers) <= s_pk)
+        opti.set_initial(s_pk, 0.5)
+        J = s_pk + reg
+    opti.minimize(J)
+    return Transcription(opti, Z, V, tz, T, X, U, sc, slacks)
