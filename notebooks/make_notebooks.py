@@ -137,6 +137,64 @@ def allocation() -> None:
     )
 
 
+def slew_and_spinup() -> None:
+    """notebooks/03_slew_and_spinup.ipynb."""
+    md, code = new_markdown_cell, new_code_cell
+    write(
+        "03_slew_and_spinup.ipynb",
+        [
+            md(
+                "# 03 — Slews and spin-ups by trajectory optimisation\n\n"
+                "Minimum-time manoeuvres on the vane/TED thermal model, each plan re-simulated on the "
+                "plant. The shipped problem files use 30 intervals; this notebook uses coarser grids "
+                "so it runs in the test suite."
+            ),
+            code(
+                "import dataclasses\nimport numpy as np\nimport matplotlib.pyplot as plt\n"
+                "from IPython.display import Image, display\n"
+                "from radopt.ocp import load_ocp, solve_ocp, write_outputs\n"
+                "from radopt.spacecraft.loader import PROBLEMS_DIR"
+            ),
+            md(
+                "## The idealised actuator: check against the bang-bang time\n\n"
+                "With a box-limited body torque, a rest-to-rest slew about one axis has the analytic "
+                "minimum time T* = 2 sqrt(theta J / tau_max)."
+            ),
+            code(
+                "p = load_ocp(PROBLEMS_DIR / 'slew_90deg.toml')\n"
+                "from radopt.dynamics.model import AttitudeModel\n"
+                "ideal = dataclasses.replace(p, model=AttitudeModel(p.spacecraft, actuator='ideal', srp=False),\n"
+                "                            intervals=40, substeps=4)\n"
+                "r = solve_ocp(ideal)\n"
+                "T_star = 2 * np.sqrt(np.pi / 2 * p.params.inertia_kgm2[0, 0] / ideal.limits.torque_max_Nm[0])\n"
+                "print(f'optimised {r.final_time_s:.3f} s, analytic {T_star:.3f} s')"
+            ),
+            md("## The thermal model: 90 deg slew"),
+            code(
+                "pt = dataclasses.replace(p, intervals=12, substeps=2)\n"
+                "rt = solve_ocp(pt)\n"
+                "print(rt.status, f'T = {rt.final_time_s:.1f} s, solve {rt.solve_time_s:.1f} s')\n"
+                "print({k: v for k, v in rt.resim.items() if not k.startswith('_')})\n"
+                "write_outputs(pt, rt, 'slew_out')\n"
+                "display(Image(filename='slew_out/ocp.png'))"
+            ),
+            md(
+                "The thermal lag makes the slew slower than the rigid bang-bang bound with the same "
+                "dT authority; the temperature differences ramp with a time constant of about a "
+                "minute, and the power limit caps how many pairs run at full difference."
+            ),
+            md("## Spin-up to 1 RPM about the long axis"),
+            code(
+                "ps = dataclasses.replace(load_ocp(PROBLEMS_DIR / 'spinup_1rpm.toml'), intervals=10, substeps=2)\n"
+                "rs = solve_ocp(ps)\n"
+                "print(rs.status, f'T = {rs.final_time_s:.1f} s; final rate error '\n"
+                "      f\"{100 * rs.resim['final_rate_rel_error']:.3f} % of 1 RPM\")"
+            ),
+        ],
+    )
+
+
 if __name__ == "__main__":
     paper_reproduction()
     allocation()
+    slew_and_spinup()

@@ -369,6 +369,114 @@ def _add_ocp(sub: argparse._SubParsersAction) -> None:
     s.set_defaults(func=_cmd_solve)
 
 
+# --- closed loop ---------------------------------------------------------------------------------
+
+
+def _cmd_mpc(args: argparse.Namespace) -> int:
+    from radopt.mpc.runner import run_closed_loop
+    from radopt.mpc.scenario import CONTROLLERS, load_scenario
+
+    if args.controller not in CONTROLLERS:
+        raise InputError(
+            f"--controller must be one of {', '.join(CONTROLLERS)}, got {args.controller!r}"
+        )
+    sc = load_scenario(args.file, duration_s=args.duration)
+    out = args.out or f"results/{sc.name}_{args.controller}"
+    run = run_closed_loop(sc, args.controller, out, progress=not args.json)
+    s = dict(run.summary, out_dir=str(out))
+    if args.json:
+        _emit_json(s)
+        return 0
+    print(f"{s['scenario']} with {s['controller']}: {s['steps']} steps of {s['dt_s']:g} s")
+    print(
+        f"  pointing over the hold window {s['hold_window_s']}: RMS "
+        f"{s['pointing_rms_arcsec']:.4g} arcsec, max {s['pointing_max_arcsec']:.4g} arcsec"
+    )
+    st = s["solve_time_ms"]
+    print(
+        f"  controller step: median {st['median']:.3g} ms, p95 {st['p95']:.3g} ms, "
+        f"max {st['max']:.3g} ms; fallbacks {s['fallbacks']} {s['fallback_reasons'] or ''}"
+    )
+    print(f"  peak power {1e3 * s['peak_power_W']:.3g} mW, max |dT| {s['max_abs_dT_K']:.3g} K")
+    print(f"outputs in {out}/ (summary.json, log.jsonl, run.npz, closed_loop.png)")
+    return 0
+
+
+def _cmd_compare_controllers(args: argparse.Namespace) -> int:
+    from radopt.mpc.runner import run_closed_loop
+    from radopt.mpc.scenario import CONTROLLERS, load_scenario
+
+    sc = load_scenario(args.file, duration_s=args.duration)
+    rows = []
+    for c in CONTROLLERS:
+        out = f"{args.out}/{c}" if args.out else None
+        rows.append(run_closed_loop(sc, c, out, progress=not args.json).summary)
+    if args.json:
+        _emit_json({"scenario": sc.name, "controllers": rows})
+        return 0
+    print(f"{sc.name}: hold window {list(sc.hold_window_s)} s")
+    print(
+        f"{'controller':<11}{'RMS arcsec':>12}{'max arcsec':>12}{'median ms':>11}"
+        f"{'p95 ms':>9}{'fallbacks':>10}{'peak mW':>9}{'max dT K':>10}"
+    )
+    for r in rows:
+        st = r["solve_time_ms"]
+        print(
+            f"{r['controller']:<11}{r['pointing_rms_arcsec']:>12.4g}"
+            f"{r['pointing_max_arcsec']:>12.4g}{st['median']:>11.3g}{st['p95']:>9.3g}"
+            f"{r['fallbacks']:>10d}{1e3 * r['peak_power_W']:>9.3g}{r['max_abs_dT_K']:>10.3g}"
+        )
+    return 0
+
+
+def _cmd_bench_mpc(args: argparse.Namespace) -> int:
+    from radopt.mpc.bench import bench_mpc
+    from radopt.mpc.scenario import load_scenario
+    from radopt.spacecraft.loader import PROBLEMS_DIR
+
+    sc = load_scenario(args.file or PROBLEMS_DIR / "hold_srp.toml")
+    d = bench_mpc(sc, steps=args.steps, ipopt_steps=args.ipopt_steps)
+    if args.json:
+        _emit_json(d)
+        return 0
+    print(f"median controller step on {sc.name} (first step excluded):")
+    print(f"  full NMPC (RTI):         {d['full_nmpc_median_ms']:.3g} ms")
+    print(
+        f"  IPOPT, same NLP:         {d['ipopt_median_ms']:.3g} ms "
+        f"({d['ipopt_over_full_nmpc']:.1f}x the RTI step; target >= 15x)"
+    )
+    print(
+        f"  torque MPC + allocator:  {d['torque_mpc_median_ms']:.3g} ms "
+        f"(full NMPC is {d['full_nmpc_over_torque_mpc']:.1f}x this; target >= 5x)"
+    )
+    print(f"  PD + allocator:          {d['pd_median_ms']:.3g} ms")
+    return 0
+
+
+def _add_mpc(sub: argparse._SubParsersAction) -> None:
+    m = sub.add_parser("mpc", help="fly a closed-loop scenario")
+    m.add_argument("file", help="scenario TOML, e.g. problems/hold_srp.toml")
+    m.add_argument("--controller", default="full", help="full | torque | pd")
+    m.add_argument("--duration", type=float, default=None, help="shorten the run, s")
+    m.add_argument("--out", default=None)
+    m.add_argument("--json", action="store_true")
+    m.set_defaults(func=_cmd_mpc)
+    c = sub.add_parser("compare-controllers", help="the three controllers on one scenario")
+    c.add_argument("file")
+    c.add_argument("--duration", type=float, default=None, help="shorten the run, s")
+    c.add_argument("--out", default=None, help="folder for each controller's outputs")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=_cmd_compare_controllers)
+    b = sub.add_parser("bench", help="benchmarks")
+    bsub = b.add_subparsers(dest="bench_cmd", required=True)
+    bm = bsub.add_parser("mpc", help="NMPC (RTI) vs IPOPT vs torque-level MPC step times")
+    bm.add_argument("--file", default=None, help="scenario (default problems/hold_srp.toml)")
+    bm.add_argument("--steps", type=int, default=40)
+    bm.add_argument("--ipopt-steps", type=int, default=15)
+    bm.add_argument("--json", action="store_true")
+    bm.set_defaults(func=_cmd_bench_mpc)
+
+
 # --- entry point -----------------------------------------------------------------------------
 
 _REGISTRARS: list[Callable[[argparse._SubParsersAction], None]] = [
@@ -376,6 +484,7 @@ _REGISTRARS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_allocation,
     _add_dynamics,
     _add_ocp,
+    _add_mpc,
 ]
 
 

@@ -1,0 +1,70 @@
+"""Controller interface shared by every closed-loop controller: step(measurement, t) -> command."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class StepStatus(enum.Enum):
+    """Outcome of one controller step."""
+
+    OK = "ok"
+    NOT_CONVERGED = "not_converged"
+    FAILED = "failed"
+
+
+@dataclass
+class StepResult:
+    """Command (pair currents, A) and what it took to compute it."""
+
+    command: np.ndarray
+    status: StepStatus
+    solve_time_ms: float
+    plan: np.ndarray | None = None  # (H, nu) planned commands from this step on, if any
+    info: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Reference:
+    """What the controller tracks: attitude (if track_attitude) and body rate."""
+
+    q: np.ndarray
+    w_radps: np.ndarray
+    track_attitude: bool = True
+
+
+class Controller:
+    """Base class. Subclasses implement step(); failed pairs are announced by set_failed."""
+
+    name = "?"
+
+    def step(self, x_meas: np.ndarray, t_s: float, ref: Reference) -> StepResult:
+        """Command to hold over the next interval, from the measured state at time t_s."""
+        raise NotImplementedError
+
+    def set_failed(self, failed: list[int]) -> None:  # noqa: B027 - optional hook
+        """Pairs that no longer respond (their currents are forced to zero by the plant)."""
+
+
+def governed_reference(q_meas: np.ndarray, ref: Reference, max_error_rad: float) -> Reference:
+    """Carrot reference: at most max_error_rad from the measured attitude along the geodesic.
+
+    Short-horizon controllers cannot see a whole large slew; chasing a carrot that moves ahead
+    of the spacecraft bounds the approach rate, so each of them can still stop in time.
+    """
+    if not ref.track_attitude or not np.isfinite(max_error_rad):
+        return ref
+    from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
+
+    qe = quat_multiply(q_meas * np.array([1, -1, -1, -1]), ref.q)
+    if qe[0] < 0:
+        qe = -qe
+    ang = 2.0 * np.arccos(min(1.0, qe[0]))
+    if ang <= max_error_rad:
+        return ref
+    axis = qe[1:] / np.linalg.norm(qe[1:])
+    q_c = quat_multiply(q_meas, quat_from_axis_angle(axis, max_error_rad))
+    return Reference(q_c, ref.w_radps, True)

@@ -1,0 +1,286 @@
+"""Full nonlinear MPC on the attitude + vane/TED thermal model, solving for pair currents.
+
+Single-shooting Gauss-Newton real-time iteration (RTI): each step linearises the rollout of
+the one CasADi model from the measured state along the shifted previous plan, forms the
+least-squares QP in the current increments (states eliminated by the stage sensitivities, i.e.
+a condensed QP that exploits the stage structure) and solves it with DAQP, a dual active-set
+solver, once. The same NLP can be solved to convergence by IPOPT (mode="ipopt"), the
+reference the RTI is measured against.
+
+Residuals (all O(1)): attitude error vec(q_ref* (x) q_k) / theta_s, rate error
+(w_k - w_ref) / w_s, current / I_s and current increments. Constraints at every node:
+|dT| <= dT_max, total power <= P_max (with the command of the interval held to its end), the
+Knudsen band (only for temperature-dependent gases; for hard spheres Kn is fixed by the
+sealed chamber's density), |I| <= I_max.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from radopt.dynamics.model import AttitudeModel
+from radopt.dynamics.params import ModelParams
+from radopt.dynamics.quaternion import quat_multiply
+from radopt.mpc.base import Controller, Reference, StepResult, StepStatus
+from radopt.mpc.observer import ResidualTorqueObserver
+from radopt.ocp.transcription import rk4_step
+
+
+@dataclass(frozen=True)
+class NmpcSettings:
+    """Horizon, weights and limits of the full NMPC (SI)."""
+
+    horizon: int = 10
+    dt_s: float = 1.0
+    substeps: int = 1
+    theta_scale_rad: float = 4.85e-6  # 1 arcsec
+    rate_scale_radps: float = 2e-7
+    current_scale_A: float = 0.01
+    w_attitude: float = 1.0
+    w_rate: float = 0.01
+    w_current: float = 1e-3
+    w_current_rate: float = 1e-2
+    dT_max_K: float = 2.0
+    power_max_W: float = 0.05
+    current_max_A: float = 0.2
+    knudsen: tuple[float, float] = (1e-3, 10.0)
+    margin: float = 0.005
+    observer_beta: float = 0.05
+
+
+def _param_offset(name: str) -> int:
+    """Index of a field in the ModelParams vector."""
+    from dataclasses import fields
+
+    from radopt.dynamics.params import ModelParams
+
+    k = 0
+    t = ModelParams()
+    for f in fields(ModelParams):
+        if f.name == name:
+            return k
+        k += np.atleast_1d(np.asarray(getattr(t, f.name))).size
+    raise KeyError(name)
+
+
+class FullNMPC(Controller):
+    """Full thermal NMPC; mode 'rti' (one GN-SQP iteration per step) or 'ipopt'."""
+
+    def __init__(
+        self, model: AttitudeModel, params: ModelParams, settings: NmpcSettings, mode: str = "rti"
+    ) -> None:
+        if model.actuator != "thermal" or model.controls != "pair":
+            raise ValueError("FullNMPC needs the thermal model with one current per pair")
+        if mode not in ("rti", "ipopt"):
+            raise ValueError(f"mode must be 'rti' or 'ipopt', got {mode!r}")
+        self.model, self.params, self.s, self.mode = model, params, settings, mode
+        self.name = "full" if mode == "rti" else "full-ipopt"
+        self.H, self.nu = settings.horizon, model.nu
+        self.failed: list[int] = []
+        self._build()
+        self.V = np.zeros((self.H, self.nu))  # scaled plan
+        self._p0 = self.params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+        self._S = np.array([p.ted.seebeck_V_per_K for p in model.sc.pairs])
+        self._R = np.array([p.ted.resistance_ohm for p in model.sc.pairs])
+        self.obs = ResidualTorqueObserver(
+            params.inertia_kgm2, settings.dt_s, settings.observer_beta
+        )
+
+    def _build(self) -> None:
+        m, s, H, nu = self.model, self.s, self.H, self.nu
+        n = m.n_pairs
+        x0 = ca.SX.sym("x0", m.nx)
+        V = ca.SX.sym("V", nu, H)
+        qr = ca.SX.sym("q_ref", 4)
+        wr = ca.SX.sym("w_ref", 3)
+        wq = ca.SX.sym("w_q")  # attitude weight (0 when only the rate is tracked)
+        Vprev = ca.SX.sym("u_prev", nu)
+        d_res = ca.SX.sym("d_res", 3)  # residual torque estimate (observer), N m
+        from radopt.dynamics.params import ModelParams
+
+        base = self.params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+        k_tc = _param_offset("torque_const_Nm")
+        pv = ca.vertcat(ca.DM(base[:k_tc]), d_res, ca.DM(base[k_tc + 3 :]))
+        assert base.size == ModelParams.size()
+        Phi = rk4_step(m.f, m.nx, m.nu, m.np, s.substeps)
+        U = V * s.current_scale_A
+        qrc = ca.vertcat(qr[0], -qr[1], -qr[2], -qr[3])
+        res, g = [], []
+        x = x0
+        names = m.output_names
+        i_pow, i_kn = names.index("power_W"), names.index("knudsen")
+        thermal_kn = any(not p.gas.is_hard_sphere for p in m.sc.pairs)
+        mg = 1.0 - s.margin
+        lbg, ubg = [], []
+        for k in range(H):
+            uk = U[:, k]
+            y0 = m.outputs(x, uk, pv)
+            x, _ = Phi(x, uk, pv, s.dt_s)
+            y1 = m.outputs(x, uk, pv)
+            qe = quat_multiply(qrc, x[0:4])
+            res.append(wq * s.w_attitude * qe[1:4] / s.theta_scale_rad)
+            res.append(s.w_rate * (x[4:7] - wr) / s.rate_scale_radps)
+            res.append(np.sqrt(s.w_current) * V[:, k])
+            dv = V[:, k] - (Vprev if k == 0 else V[:, k - 1])
+            res.append(np.sqrt(s.w_current_rate) * dv)
+            g.append((x[7 : 7 + n] - x[7 + n : 7 + 2 * n]) / s.dT_max_K)
+            lbg += [-mg] * n
+            ubg += [mg] * n
+            for y in (y0, y1):
+                g.append(y[i_pow] / s.power_max_W)
+                lbg.append(-np.inf)
+                ubg.append(mg)
+            if thermal_kn:
+                g.append(y1[i_kn] / s.knudsen[1])
+                lbg += [-np.inf] * n
+                ubg += [mg] * n
+                g.append(y1[i_kn] / s.knudsen[0])
+                lbg += [2 - mg] * n
+                ubg += [np.inf] * n
+        r = ca.vertcat(*res)
+        gv = ca.vertcat(*g)
+        v = ca.vec(V)
+        P = ca.vertcat(x0, qr, wr, wq, Vprev, d_res)
+        self._lbg, self._ubg = np.array(lbg), np.array(ubg)
+        self.F = ca.Function("rti", [v, P], [r, ca.jacobian(r, v), gv, ca.jacobian(gv, v)])
+        self.ng = int(gv.numel())
+        # zero-copy evaluation into NumPy buffers (converting CasADi matrices costs ~7 ms)
+        self._buf, self._eval = self.F.buffer()
+        self._v_in = np.zeros(int(v.numel()))
+        self._p_in = np.zeros(int(P.numel()))
+        self._buf.set_arg(0, memoryview(self._v_in))
+        self._buf.set_arg(1, memoryview(self._p_in))
+        self._outs = [np.zeros(self.F.sparsity_out(i).nnz()) for i in range(4)]
+        for i, o in enumerate(self._outs):
+            self._buf.set_res(i, memoryview(o))
+        self._trip = [self.F.sparsity_out(i).get_triplet() for i in (1, 3)]
+        self._shapes = [self.F.sparsity_out(i).shape for i in (1, 3)]
+        ub = s.current_max_A * mg / s.current_scale_A
+        self._vmax = ub
+        if self.mode == "ipopt":
+            nlp = {"x": v, "p": P, "f": ca.sumsqr(r), "g": gv}
+            self.solver = ca.nlpsol(
+                "nmpc_ipopt",
+                "ipopt",
+                nlp,
+                {
+                    "print_time": False,
+                    "error_on_fail": False,
+                    "ipopt": {
+                        "print_level": 0,
+                        "sb": "yes",
+                        "tol": 1e-8,
+                        "max_iter": 200,
+                        "bound_relax_factor": 0.0,
+                        "mu_strategy": "adaptive",
+                        "warm_start_init_point": "yes",
+                    },
+                },
+            )
+
+    def _evaluate(self, v0: np.ndarray, P: np.ndarray):
+        """Residuals, constraints and their dense Jacobians at (v0, P)."""
+        self._v_in[:] = v0
+        self._p_in[:] = P
+        self._eval()
+        dense = []
+        for (rows, cols), shape, nz in zip(
+            self._trip, self._shapes, (self._outs[1], self._outs[3]), strict=True
+        ):
+            A = np.zeros(shape)
+            A[rows, cols] = nz
+            dense.append(A)
+        return self._outs[0].copy(), dense[0], self._outs[2].copy(), dense[1]
+
+    def set_failed(self, failed: list[int]) -> None:
+        """Failed pairs get zero current in the plan."""
+        self.failed = sorted(set(failed))
+
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        lb = -np.full((self.H, self.nu), self._vmax)
+        ub = np.full((self.H, self.nu), self._vmax)
+        if self.failed:
+            lb[:, self.failed] = 0.0
+            ub[:, self.failed] = 0.0
+        # CasADi vec() is column-major over (nu, H): stage by stage
+        return lb.ravel(), ub.ravel()
+
+    def step(self, x_meas, t_s, ref: Reference) -> StepResult:
+        """One RTI (or IPOPT) step from the measured state."""
+        t0 = time.perf_counter()
+        # warm start: shift the previous plan by one interval
+        Vg = np.vstack([self.V[1:], self.V[-1:]])
+        Vprev = self.V[0]
+        # residual torque the model does not explain, estimated from the rate history
+        y = self.model.evaluate_outputs(x_meas, Vprev * self.s.current_scale_A, self._p0)
+        d_res = self.obs.update(x_meas[4:7], y["torque_Nm"] + y["srp_torque_Nm"])
+        P = np.concatenate(
+            [x_meas, ref.q, ref.w_radps, [1.0 if ref.track_attitude else 0.0], Vprev, d_res]
+        )
+        lb, ub = self._bounds()
+        v0 = np.clip(Vg.ravel(), lb, ub)
+        status = StepStatus.OK
+        info: dict = {}
+        if self.mode == "rti":
+            r, Jr, g, Jg = self._evaluate(v0, P)
+            Hm = 2.0 * Jr.T @ Jr
+            Hm[np.diag_indices_from(Hm)] += 1e-9
+            f = 2.0 * Jr.T @ r
+            import daqp
+
+            bu = np.concatenate([ub - v0, self._ubg - g])
+            bl = np.concatenate([lb - v0, self._lbg - g])
+            bu = np.minimum(bu, 1e30)
+            bl = np.maximum(bl, -1e30)
+            dv, _, flag, qinfo = daqp.solve(
+                np.ascontiguousarray(Hm),
+                f,
+                np.ascontiguousarray(Jg),
+                bu,
+                bl,
+                np.zeros(bu.size, dtype=np.int32),
+            )
+            info["qp_iterations"] = int(qinfo.get("iterations", 0))
+            if flag != 1:
+                status = StepStatus.FAILED if flag < 0 else StepStatus.NOT_CONVERGED
+                v = v0
+            else:
+                v = np.clip(v0 + np.asarray(dv), lb, ub)
+        else:
+            sol = self.solver(x0=v0, p=P, lbx=lb, ubx=ub, lbg=self._lbg, ubg=self._ubg)
+            st = self.solver.stats()
+            info["iterations"] = int(st.get("iter_count", 0))
+            v = np.asarray(sol["x"]).ravel()
+            if not st.get("success", False):
+                status = StepStatus.NOT_CONVERGED
+        if status is StepStatus.OK:
+            V = v.reshape(self.H, self.nu)
+            # keep the stored plan consistent with what is applied (see _power_guard)
+            scale = self._power_guard(V[0] * self.s.current_scale_A, x_meas)
+            self.V = V * scale
+            info["power_guard_scale"] = scale
+        plan = self.V * self.s.current_scale_A
+        dt_ms = (time.perf_counter() - t0) * 1e3
+        return StepResult(plan[0].copy(), status, dt_ms, plan=plan.copy(), info=info)
+
+    def _power_guard(self, i: np.ndarray, x: np.ndarray) -> float:
+        """Scale (<= 1) that brings the command's true power at the measured temperatures
+        within P_max.
+
+        The QP sees power linearised along the plan; power is quadratic in the current, so a
+        single RTI step can overshoot it.
+        """
+        n = self.model.n_pairs
+        Ts = self.params.sink_temperature_K
+        S, R = self._S, self._R
+        lin = S * (x[7 : 7 + n] - Ts) - S * (x[7 + n : 7 + 2 * n] - Ts)
+        a, b = float(np.sum(2 * R * i * i)), float(np.sum(lin * i))
+        pmax = self.s.power_max_W * (1 - self.s.margin)
+        if a + b <= pmax or a <= 0:
+            return 1.0
+        scale = (-b + np.sqrt(b * b + 4 * a * pmax)) / (2 * a)
+        return float(min(1.0, max(scale, 0.0)))
