@@ -20,12 +20,15 @@ $(VENV)/.installed-dev: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
 	touch $@ $(VENV)/.installed
 
+# The main job: hold inertial pointing against SRP with the full thermal NMPC, on a plant
+# that differs from the model (problems/hold_srp.toml, shortened to DEMO_S seconds).
+DEMO_S ?= 300
 demo: $(VENV)/.installed
+	$(BIN)/radopt mpc problems/hold_srp.toml --controller full --duration $(DEMO_S) --out $(OUT)/hold_srp
 	$(BIN)/radopt paper table1
 	$(BIN)/radopt paper figures --out $(OUT)/paper
 	$(BIN)/radopt geometry --plot $(OUT)/geometry.png
-	$(BIN)/radopt allocate --torque=2e-6,-1e-6,5e-7 --failed 3,17
-	@echo "demo figures written to $(OUT)/"
+	@echo "demo outputs written to $(OUT)/ (closed-loop plots in $(OUT)/hold_srp/)"
 
 test: $(VENV)/.installed-dev
 	$(BIN)/python -m pytest -q
@@ -40,6 +43,7 @@ format: $(VENV)/.installed-dev
 
 bench: $(VENV)/.installed-dev
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+	$(BIN)/radopt bench mpc
 
 clean:
 	rm -rf $(VENV) results .pytest_cache

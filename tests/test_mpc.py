@@ -1,0 +1,125 @@
+"""Closed loop: convergence, limits, fallbacks, logs cut short, failures, CLI keys."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from conftest import SHORT
+from radopt.cli import main
+from radopt.dynamics.quaternion import quat_from_axis_angle
+from radopt.mpc.runner import run_closed_loop, summarize_log
+from radopt.mpc.scenario import load_scenario
+from radopt.spacecraft.loader import PROBLEMS_DIR
+
+HOLD = PROBLEMS_DIR / "hold_srp.toml"
+ARCSEC = np.pi / 180 / 3600
+
+
+def offset_hold(duration_s, offset_arcsec=20.0):
+    """hold_srp starting 20 arcsec off about (1, 1, 1): a small-angle capture."""
+    sc = load_scenario(HOLD, duration_s=duration_s)
+    x0 = sc.x0.copy()
+    x0[:4] = quat_from_axis_angle([1, 1, 1], offset_arcsec * ARCSEC)
+    return dataclasses.replace(sc, x0=x0, hold_window_s=(duration_s / 2, duration_s))
+
+
+@pytest.mark.parametrize("controller", ["pd", "torque", "full"])
+def test_small_angle_hold_converges(controller):
+    sc = offset_hold(160.0)
+    run = run_closed_loop(sc, controller, progress=False)
+    assert run.pointing_arcsec[0] == pytest.approx(20.0, rel=1e-6)
+    # settles from 20 arcsec to below 1 arcsec over the second half, against SRP and mismatch
+    assert run.summary["pointing_max_arcsec"] < 1.0
+    assert run.summary["fallbacks"] == 0
+    # the plant really differs from the controller's model (mismatch on purpose)
+    assert sc.plant_params.force_gain == 1.1 and sc.controller_params.force_gain == 1.0
+
+
+@pytest.mark.parametrize("controller", ["torque", "full"])
+def test_limits_hold_in_closed_loop(controller):
+    # the slew saturates the actuators: dT, current and power limits must still hold
+    sc = load_scenario(PROBLEMS_DIR / "slew_settle.toml", duration_s=60.0)
+    run = run_closed_loop(sc, controller, progress=False)
+    assert np.abs(run.dT_K).max() <= sc.nmpc.dT_max_K * (1 + 1e-3)
+    assert np.abs(run.u).max() <= sc.nmpc.current_max_A * (1 + 1e-9)
+    assert run.power_W.max() <= sc.nmpc.power_max_W * (1 + 0.02)
+    assert run.power_W.max() > 0.5 * sc.nmpc.power_max_W  # the limit was actually reached
+
+
+def test_forced_failure_falls_back_and_completes(tmp_path):
+    sc = dataclasses.replace(offset_hold(60.0), force_failure_steps=(10, 11, 12, *range(30, 45)))
+    run = run_closed_loop(sc, "full", tmp_path, progress=False)
+    fb = run.fallback
+    assert len(fb) == 3 + 15 and run.summary["fallbacks"] == 18
+    assert {f["used"] for f in fb[:3]} == {"shifted_plan"}
+    # a streak longer than the 10-step plan ends on the PD baseline
+    assert fb[-1]["used"] == "baseline"
+    assert len(run.t_s) == 61
+    assert run.summary["fallback_reasons"] == {"exception": 18}
+
+
+def test_log_cut_short_still_summarises(tmp_path):
+    sc = offset_hold(40.0)
+    run = run_closed_loop(sc, "torque", tmp_path, progress=False)
+    full = summarize_log(tmp_path / "log.jsonl")
+    assert full["steps"] == 40
+    assert full["pointing_rms_arcsec"] == pytest.approx(run.summary["pointing_rms_arcsec"],
+                                                        rel=1e-9)
+    text = (tmp_path / "log.jsonl").read_text()
+    cut = tmp_path / "cut.jsonl"
+    cut.write_text(text[: int(len(text) * 0.6)])  # ends mid-line, as after a crash
+    part = summarize_log(cut)
+    assert 0 < part["steps"] < 40
+    assert part["scenario"] == "hold_srp" and part["controller"] == "torque"
+
+
+@pytest.mark.parametrize("controller", ["torque", "full"])
+def test_failed_pairs_mid_run_are_survived(controller):
+    sc = offset_hold(120.0, offset_arcsec=5.0)
+    plusx = [0, 1, 2, 3]  # the whole +x face, then one more pair
+    sc = dataclasses.replace(sc, failures=tuple((20.0, i) for i in plusx) + ((50.0, 9),))
+    run = run_closed_loop(sc, controller, progress=False)
+    assert np.all(run.u[20:, plusx] == 0.0) and np.all(run.u[50:, 9] == 0.0)
+    assert run.summary["pointing_max_arcsec"] < 5.0
+    assert np.all(np.isfinite(run.x))
+
+
+def test_cli_mpc_json(tmp_path, capsys):
+    rc = main(["mpc", str(HOLD), "--controller", "torque", "--duration", "30", "--out",
+               str(tmp_path), "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    for k in ("controller", "steps", "pointing_rms_arcsec", "pointing_max_arcsec", "fallbacks",
+              "peak_power_W", "max_abs_dT_K"):
+        assert k in d
+    assert set(d["solve_time_ms"]) >= {"median", "p95", "max"}
+    assert d["controller"] == "torque" and d["steps"] == 30
+    for f in ("summary.json", "log.jsonl", "run.npz", "closed_loop.png"):
+        assert (tmp_path / f).exists()
+
+
+def test_cli_bench_and_compare(capsys):
+    rc = main(["bench", "mpc", "--steps", "4", "--ipopt-steps", "3", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    for k in ("full_nmpc_median_ms", "ipopt_median_ms", "torque_mpc_median_ms"):
+        assert d[k] > 0
+    rc = main(["compare-controllers", str(HOLD), "--duration", "20", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert [r["controller"] for r in d["controllers"]] == ["full", "torque", "pd"]
+
+
+def test_cli_bad_controller(capsys):
+    rc = main(["mpc", str(HOLD), "--controller", "wheels"])
+    assert rc == 2 and "--controller must be one of full, torque, pd" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_hold_srp_target():
+    # the 20 min scenario (CI: its first 3 min) with the mismatches on, full NMPC
+    sc = load_scenario(HOLD, duration_s=180.0 if SHORT else None)
+    run = run_closed_loop(sc, "full", progress=False)
+    assert run.summary["fallbacks"] == 0
+    assert run.summary["pointing_rms_arcsec"] <= 0.1
