@@ -194,36 +194,48 @@ def slew_and_spinup() -> None:
     )
 
 
-
 def closed_loop() -> None:
     """notebooks/04_closed_loop_mpc.ipynb."""
     md, code = new_markdown_cell, new_code_cell
-    write("04_closed_loop_mpc.ipynb", [
-        md("# 04 — Closed-loop MPC against a mismatched plant\n\n"
-           "The hold scenario (`problems/hold_srp.toml`): inertial hold against solar radiation "
-           "pressure, the plant's force gain +10 %, inertia +-5 %, accommodation -5 %, "
-           "conductances +-10 % off the controller's model. Shortened to 3 minutes here."),
-        code("from IPython.display import Image, display\n"
-             "from radopt.mpc.runner import run_closed_loop\n"
-             "from radopt.mpc.scenario import load_scenario\n"
-             "from radopt.spacecraft.loader import PROBLEMS_DIR\n"
-             "sc = load_scenario(PROBLEMS_DIR / 'hold_srp.toml', duration_s=180)\n"
-             "print('plant force gain', sc.plant_params.force_gain, 'model', sc.controller_params.force_gain)"),
-        md("## The three controllers"),
-        code("runs = {c: run_closed_loop(sc, c, f'out_{c}', progress=False) for c in ('full', 'torque', 'pd')}\n"
-             "print(f\"{'controller':<10}{'RMS arcsec':>12}{'max arcsec':>12}{'median ms':>11}{'fallbacks':>10}\")\n"
-             "for c, r in runs.items():\n"
-             "    s = r.summary\n"
-             "    print(f\"{c:<10}{s['pointing_rms_arcsec']:>12.4f}{s['pointing_max_arcsec']:>12.4f}\"\n"
-             "          f\"{s['solve_time_ms']['median']:>11.3f}{s['fallbacks']:>10d}\")"),
-        code("display(Image(filename='out_full/closed_loop.png'))"),
-        md("## A failed face mid-run\n\nThe whole +x actuator fails at t = 60 s; the allocator "
-           "re-plans on the remaining 20 pairs and the hold survives."),
-        code("import dataclasses\n"
-             "scf = dataclasses.replace(sc, failures=tuple((60.0, i) for i in range(4)))\n"
-             "r = run_closed_loop(scf, 'torque', 'out_fail', progress=False)\n"
-             "print(r.summary['pointing_rms_arcsec'], r.summary['pointing_max_arcsec'])"),
-    ])
+    write(
+        "04_closed_loop_mpc.ipynb",
+        [
+            md(
+                "# 04 — Closed-loop MPC against a mismatched plant\n\n"
+                "The hold scenario (`problems/hold_srp.toml`): inertial hold against solar radiation "
+                "pressure, the plant's force gain +10 %, inertia +-5 %, accommodation -5 %, "
+                "conductances +-10 % off the controller's model. Shortened to 3 minutes here."
+            ),
+            code(
+                "from IPython.display import Image, display\n"
+                "from radopt.mpc.runner import run_closed_loop\n"
+                "from radopt.mpc.scenario import load_scenario\n"
+                "from radopt.spacecraft.loader import PROBLEMS_DIR\n"
+                "sc = load_scenario(PROBLEMS_DIR / 'hold_srp.toml', duration_s=180)\n"
+                "print('plant force gain', sc.plant_params.force_gain, 'model', sc.controller_params.force_gain)"
+            ),
+            md("## The three controllers"),
+            code(
+                "runs = {c: run_closed_loop(sc, c, f'out_{c}', progress=False) for c in ('full', 'torque', 'pd')}\n"
+                "print(f\"{'controller':<10}{'RMS arcsec':>12}{'max arcsec':>12}{'median ms':>11}{'fallbacks':>10}\")\n"
+                "for c, r in runs.items():\n"
+                "    s = r.summary\n"
+                "    print(f\"{c:<10}{s['pointing_rms_arcsec']:>12.4f}{s['pointing_max_arcsec']:>12.4f}\"\n"
+                "          f\"{s['solve_time_ms']['median']:>11.3f}{s['fallbacks']:>10d}\")"
+            ),
+            code("display(Image(filename='out_full/closed_loop.png'))"),
+            md(
+                "## A failed face mid-run\n\nThe whole +x actuator fails at t = 60 s; the allocator "
+                "re-plans on the remaining 20 pairs and the hold survives."
+            ),
+            code(
+                "import dataclasses\n"
+                "scf = dataclasses.replace(sc, failures=tuple((60.0, i) for i in range(4)))\n"
+                "r = run_closed_loop(scf, 'torque', 'out_fail', progress=False)\n"
+                "print(r.summary['pointing_rms_arcsec'], r.summary['pointing_max_arcsec'])"
+            ),
+        ],
+    )
 
 
 if __name__ == "__main__":

@@ -2,16 +2,19 @@
 
 import dataclasses
 import json
+import os
 
 import numpy as np
 import pytest
 
-from conftest import SHORT
 from radopt.cli import main
 from radopt.dynamics.quaternion import quat_from_axis_angle
 from radopt.mpc.runner import run_closed_loop, summarize_log
 from radopt.mpc.scenario import load_scenario
 from radopt.spacecraft.loader import PROBLEMS_DIR
+
+# CI runs slow scenarios in a short form; RADOPT_SHORT=0 runs the long form.
+SHORT = os.environ.get("RADOPT_SHORT", "1") != "0"
 
 HOLD = PROBLEMS_DIR / "hold_srp.toml"
 ARCSEC = np.pi / 180 / 3600
@@ -65,8 +68,9 @@ def test_log_cut_short_still_summarises(tmp_path):
     run = run_closed_loop(sc, "torque", tmp_path, progress=False)
     full = summarize_log(tmp_path / "log.jsonl")
     assert full["steps"] == 40
-    assert full["pointing_rms_arcsec"] == pytest.approx(run.summary["pointing_rms_arcsec"],
-                                                        rel=1e-9)
+    assert full["pointing_rms_arcsec"] == pytest.approx(
+        run.summary["pointing_rms_arcsec"], rel=1e-9
+    )
     text = (tmp_path / "log.jsonl").read_text()
     cut = tmp_path / "cut.jsonl"
     cut.write_text(text[: int(len(text) * 0.6)])  # ends mid-line, as after a crash
@@ -87,12 +91,30 @@ def test_failed_pairs_mid_run_are_survived(controller):
 
 
 def test_cli_mpc_json(tmp_path, capsys):
-    rc = main(["mpc", str(HOLD), "--controller", "torque", "--duration", "30", "--out",
-               str(tmp_path), "--json"])
+    rc = main(
+        [
+            "mpc",
+            str(HOLD),
+            "--controller",
+            "torque",
+            "--duration",
+            "30",
+            "--out",
+            str(tmp_path),
+            "--json",
+        ]
+    )
     d = json.loads(capsys.readouterr().out)
     assert rc == 0
-    for k in ("controller", "steps", "pointing_rms_arcsec", "pointing_max_arcsec", "fallbacks",
-              "peak_power_W", "max_abs_dT_K"):
+    for k in (
+        "controller",
+        "steps",
+        "pointing_rms_arcsec",
+        "pointing_max_arcsec",
+        "fallbacks",
+        "peak_power_W",
+        "max_abs_dT_K",
+    ):
         assert k in d
     assert set(d["solve_time_ms"]) >= {"median", "p95", "max"}
     assert d["controller"] == "torque" and d["steps"] == 30

@@ -2,14 +2,17 @@
 
 import dataclasses
 import json
+import os
 
 import numpy as np
 import pytest
-from conftest import SHORT
 
 from radopt.cli import main
 from radopt.ocp import load_ocp, solve_ocp
 from radopt.spacecraft.loader import PROBLEMS_DIR
+
+# CI runs slow scenarios in a short form; RADOPT_SHORT=0 runs the long form.
+SHORT = os.environ.get("RADOPT_SHORT", "1") != "0"
 
 IDEAL = """
 [problem]

@@ -50,6 +50,8 @@ class NmpcSettings:
     knudsen: tuple[float, float] = (1e-3, 10.0)
     margin: float = 0.005
     observer_beta: float = 0.05
+    rate_cap_radps: float = 5e-4
+    w_rate_cap: float = 1e3
 
 
 def _param_offset(name: str) -> int:
@@ -124,6 +126,10 @@ class FullNMPC(Controller):
             qe = quat_multiply(qrc, x[0:4])
             res.append(wq * s.w_attitude * qe[1:4] / s.theta_scale_rad)
             res.append(s.w_rate * (x[4:7] - wr) / s.rate_scale_radps)
+            # attitude mode: soft cap on the rate, so a short horizon never outruns the
+            # thermal lag (hinge, piecewise linear: fine for Gauss-Newton)
+            over = ca.fmax(ca.fabs(x[4:7] - wr) - s.rate_cap_radps, 0) / s.rate_cap_radps
+            res.append(wq * s.w_rate_cap * over)
             res.append(np.sqrt(s.w_current) * V[:, k])
             dv = V[:, k] - (Vprev if k == 0 else V[:, k - 1])
             res.append(np.sqrt(s.w_current_rate) * dv)
