@@ -73,7 +73,12 @@ class FullNMPC(Controller):
     """Full thermal NMPC; mode 'rti' (one GN-SQP iteration per step) or 'ipopt'."""
 
     def __init__(
-        self, model: AttitudeModel, params: ModelParams, settings: NmpcSettings, mode: str = "rti"
+        self,
+        model: AttitudeModel,
+        params: ModelParams,
+        settings: NmpcSettings,
+        mode: str = "rti",
+        control_dt_s: float | None = None,
     ) -> None:
         if model.actuator != "thermal" or model.controls != "pair":
             raise ValueError("FullNMPC needs the thermal model with one current per pair")
@@ -85,6 +90,8 @@ class FullNMPC(Controller):
         self.failed: list[int] = []
         self._build()
         self.V = np.zeros((self.H, self.nu))  # scaled plan
+        self.shift_every = max(1, int(round(settings.dt_s / control_dt_s))) if control_dt_s else 1
+        self._steps = 0
         self._p0 = self.params.with_(torque_const_Nm=np.zeros(3)).to_vector()
         self._S = np.array([p.ted.seebeck_V_per_K for p in model.sc.pairs])
         self._R = np.array([p.ted.resistance_ohm for p in model.sc.pairs])
@@ -218,8 +225,14 @@ class FullNMPC(Controller):
     def step(self, x_meas, t_s, ref: Reference) -> StepResult:
         """One RTI (or IPOPT) step from the measured state."""
         t0 = time.perf_counter()
-        # warm start: shift the previous plan by one interval
-        Vg = np.vstack([self.V[1:], self.V[-1:]])
+        # warm start: shift the previous plan by one interval once a model interval has
+        # passed (the model interval may span several control steps)
+        self._steps += 1
+        if self._steps >= self.shift_every:
+            self._steps = 0
+            Vg = np.vstack([self.V[1:], self.V[-1:]])
+        else:
+            Vg = self.V.copy()
         Vprev = self.V[0]
         # residual torque the model does not explain, estimated from the rate history
         y = self.model.evaluate_outputs(x_meas, Vprev * self.s.current_scale_A, self._p0)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -36,10 +36,9 @@ def make_controller(sc: MpcScenario, name: str) -> Controller:
     """Controller by name: full | full-ipopt | torque | pd."""
     m, p, dt = sc.model, sc.controller_params, sc.dt_s
     common = {"allocator": sc.allocator, "current_max_A": sc.nmpc.current_max_A}
-    if name == "full":
-        return FullNMPC(m, p, replace(sc.nmpc, dt_s=dt), mode="rti")
-    if name == "full-ipopt":
-        return FullNMPC(m, p, replace(sc.nmpc, dt_s=dt), mode="ipopt")
+    if name in ("full", "full-ipopt"):
+        mode = "rti" if name == "full" else "ipopt"
+        return FullNMPC(m, p, sc.nmpc, mode=mode, control_dt_s=dt)
     if name == "torque":
         return TorqueMPC(m, p, dt, **sc.torque, **common)
     if name == "pd":
@@ -127,7 +126,10 @@ def run_closed_loop(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=k_steps, desc=f"{sc.name}/{ctrl.name}", leave=False, file=sys.stderr)
+        # disable=None: no bar when stderr is not a terminal (CI logs stay readable)
+        bar = tqdm(
+            total=k_steps, desc=f"{sc.name}/{ctrl.name}", leave=False, file=sys.stderr, disable=None
+        )
     point[0] = pointing_error_arcsec(x[:4], sc.reference_at(0.0))
     fail_queue = list(sc.failures)
     try:

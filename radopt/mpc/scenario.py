@@ -149,7 +149,7 @@ def load_scenario(path: str | Path, *, duration_s: float | None = None) -> MpcSc
     nm.unknown_keys({"horizon", "substeps", "w_attitude", "w_rate", "w_current", "w_current_rate"})
     nmpc = NmpcSettings(
         horizon=int(nm.number("horizon", 10, lo=2)),
-        dt_s=dt,
+        dt_s=nm.number("dt_s", dt, positive=True),  # model interval; may span control steps
         substeps=int(nm.number("substeps", 1, lo=1)),
         w_attitude=nm.number("w_attitude", 1.0, lo=0.0),
         w_rate=nm.number("w_rate", 0.01, lo=0.0),
