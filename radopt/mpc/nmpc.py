@@ -50,7 +50,7 @@ class NmpcSettings:
     knudsen: tuple[float, float] = (1e-3, 10.0)
     margin: float = 0.005
     observer_beta: float = 0.05
-    rate_cap_radps: float = 5e-4
+    rate_cap_radps: float = 1.5e-3
     w_rate_cap: float = 1e3
 
 
@@ -172,8 +172,17 @@ class FullNMPC(Controller):
             self._buf.set_res(i, memoryview(o))
         self._trip = [self.F.sparsity_out(i).get_triplet() for i in (1, 3)]
         self._shapes = [self.F.sparsity_out(i).shape for i in (1, 3)]
-        ub = s.current_max_A * mg / s.current_scale_A
-        self._vmax = ub
+        # Power is quadratic in the currents, which a QP cannot hold exactly. An equal share of
+        # P_max per pair, with the Peltier term at dT_max, gives a per-pair current box that is
+        # an inner (always feasible) polyhedral approximation of the power limit:
+        # 2 R i^2 + S dT_max i <= P_max / n.
+        share = s.power_max_W * mg / n
+        R = np.array([p.ted.resistance_ohm for p in m.sc.pairs])
+        S = np.array([p.ted.seebeck_V_per_K for p in m.sc.pairs])
+        b = S * s.dT_max_K
+        i_share = (-b + np.sqrt(b * b + 8 * R * share)) / (4 * R)
+        self.current_cap_A = np.minimum(s.current_max_A * mg, i_share)
+        self._vmax = self.current_cap_A / s.current_scale_A
         if self.mode == "ipopt":
             nlp = {"x": v, "p": P, "f": ca.sumsqr(r), "g": gv}
             self.solver = ca.nlpsol(
@@ -214,8 +223,8 @@ class FullNMPC(Controller):
         self.failed = sorted(set(failed))
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        lb = -np.full((self.H, self.nu), self._vmax)
-        ub = np.full((self.H, self.nu), self._vmax)
+        ub = np.tile(self._vmax, (self.H, 1))
+        lb = -ub
         if self.failed:
             lb[:, self.failed] = 0.0
             ub[:, self.failed] = 0.0
