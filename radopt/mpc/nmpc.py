@@ -159,7 +159,10 @@ class FullNMPC(Controller):
         v = ca.vec(V)
         P = ca.vertcat(x0, qr, wr, wq, Vprev, d_res)
         self._lbg, self._ubg = np.array(lbg), np.array(ubg)
-        self.F = ca.Function("rti", [v, P], [r, ca.jacobian(r, v), gv, ca.jacobian(gv, v)])
+        # one Jacobian of [r; g]: the rollout sensitivities are shared by both blocks
+        nr = int(r.numel())
+        Jall = ca.jacobian(ca.vertcat(r, gv), v)
+        self.F = ca.Function("rti", [v, P], [r, Jall[:nr, :], gv, Jall[nr:, :]])
         self.ng = int(gv.numel())
         # zero-copy evaluation into NumPy buffers (converting CasADi matrices costs ~7 ms)
         self._buf, self._eval = self.F.buffer()
