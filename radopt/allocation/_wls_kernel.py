@@ -45,6 +45,34 @@ def _solve3(S_in, r_in):
 
 
 @njit(cache=True)
+def _free_solution(A, dg, bres, pref_lin, ws, vF, S, Zr):
+    """vF_j for the free variables (ws_j = 0) with the fixed ones folded into bres (Woodbury).
+
+    (A_F'A_F + diag(dg_F)) v_F = A_F' bres + pref_lin_F, solved as
+    v_F = (r - A_F' y) / dg_F with S y = Zr, S = I + A_F diag(1/dg_F) A_F', Zr = A_F (r/dg_F).
+    """
+    m = A.shape[1]
+    for k in range(3):
+        Zr[k] = 0.0
+        for l2 in range(3):
+            S[k, l2] = 1.0 if k == l2 else 0.0
+    for j in range(m):
+        if ws[j] == 0:
+            rj = A[0, j] * bres[0] + A[1, j] * bres[1] + A[2, j] * bres[2] + pref_lin[j]
+            inv = 1.0 / dg[j]
+            for k in range(3):
+                zk = A[k, j] * inv
+                Zr[k] += zk * rj
+                for l2 in range(3):
+                    S[k, l2] += zk * A[l2, j]
+    y = _solve3(S, Zr)
+    for j in range(m):
+        if ws[j] == 0:
+            rj = A[0, j] * bres[0] + A[1, j] * bres[1] + A[2, j] * bres[2] + pref_lin[j]
+            vF[j] = (rj - (A[0, j] * y[0] + A[1, j] * y[1] + A[2, j] * y[2])) / dg[j]
+
+
+@njit(cache=True)
 def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol, crash=False):
     """Primal active set for min ||Av-b||^2 + sum dg v^2 - 2 pref_lin.v, lo <= v <= hi.
 
@@ -53,22 +81,16 @@ def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol, crash=
     """
     m = A.shape[1]
     v = np.empty(m)
+    vF = np.empty(m)
+    bres = np.empty(3)
+    S = np.empty((3, 3))
+    Zr = np.empty(3)
+    Av = np.empty(3)
     if crash:
-        S = np.eye(3)
-        Zr = np.zeros(3)
+        ws[:] = 0
+        _free_solution(A, dg, b, pref_lin, ws, vF, S, Zr)
         for j in range(m):
-            rj = A[0, j] * b[0] + A[1, j] * b[1] + A[2, j] * b[2] + pref_lin[j]
-            inv = 1.0 / dg[j]
-            for k in range(3):
-                zk = A[k, j] * inv
-                Zr[k] += zk * rj
-                for l2 in range(3):
-                    S[k, l2] += zk * A[l2, j]
-        y = _solve3(S, Zr)
-        for j in range(m):
-            rj = A[0, j] * b[0] + A[1, j] * b[1] + A[2, j] * b[2] + pref_lin[j]
-            vj = (rj - (A[0, j] * y[0] + A[1, j] * y[1] + A[2, j] * y[2])) / dg[j]
-            ws[j] = -1 if vj < lo[j] else (1 if vj > hi[j] else 0)
+            ws[j] = -1 if vF[j] < lo[j] else (1 if vF[j] > hi[j] else 0)
     for j in range(m):
         if lo[j] >= hi[j]:
             ws[j] = -1
@@ -78,11 +100,6 @@ def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol, crash=
             v[j] = hi[j]
         else:
             v[j] = min(max(0.0, lo[j]), hi[j])
-    vF = np.empty(m)
-    bres = np.empty(3)
-    S = np.empty((3, 3))
-    Zr = np.empty(3)
-    Av = np.empty(3)
     for it in range(1, max_iter + 1):
         # residual target with the fixed variables removed: bres = b - A_W v_W
         bres[0], bres[1], bres[2] = b[0], b[1], b[2]
@@ -94,28 +111,11 @@ def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol, crash=
             else:
                 nfree += 1
         if nfree > 0:
-            # S = I + A_F diag(1/dg_F) A_F', Zr = A_F diag(1/dg_F) r
-            for k in range(3):
-                Zr[k] = 0.0
-                for l2 in range(3):
-                    S[k, l2] = 1.0 if k == l2 else 0.0
-            for j in range(m):
-                if ws[j] == 0:
-                    rj = A[0, j] * bres[0] + A[1, j] * bres[1] + A[2, j] * bres[2] + pref_lin[j]
-                    inv = 1.0 / dg[j]
-                    for k in range(3):
-                        zk = A[k, j] * inv
-                        Zr[k] += zk * rj
-                        for l2 in range(3):
-                            S[k, l2] += zk * A[l2, j]
-            y = _solve3(S, Zr)
+            _free_solution(A, dg, bres, pref_lin, ws, vF, S, Zr)
             feasible = True
             for j in range(m):
-                if ws[j] == 0:
-                    rj = A[0, j] * bres[0] + A[1, j] * bres[1] + A[2, j] * bres[2] + pref_lin[j]
-                    vF[j] = (rj - (A[0, j] * y[0] + A[1, j] * y[1] + A[2, j] * y[2])) / dg[j]
-                    if vF[j] < lo[j] - feas_tol or vF[j] > hi[j] + feas_tol:
-                        feasible = False
+                if ws[j] == 0 and (vF[j] < lo[j] - feas_tol or vF[j] > hi[j] + feas_tol):
+                    feasible = False
             if feasible:
                 for j in range(m):
                     if ws[j] == 0:
