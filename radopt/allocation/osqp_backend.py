@@ -59,7 +59,7 @@ class OsqpAllocator(Allocator):
             self.solver.update(Px=Hx)
             self._mu = mu
         self.solver.update(q=self.sp.linear(b), l=lo, u=hi)
-        res = self.solver.solve()
+        res = self.solver.solve(raise_error=False)  # a failure is a status, not an exception
         ok = res.info.status_val in (1, 2)  # solved, solved inaccurate
         return np.clip(np.asarray(res.x), lo, hi), ok, int(res.info.iter)
 
