@@ -261,3 +261,56 @@ def wls_power(
         if mu_hi - mu_lo <= 1e-14 * mu_hi:
             break
     return v_hi, True, total
+
+
+@njit(cache=True)
+def wls_alloc(
+    A,
+    w2,
+    pref_lin,
+    c,
+    budget,
+    tau,
+    tau_fixed,
+    gain,
+    b_prev,
+    lo,
+    hi,
+    ws,
+    max_iter,
+    feas_tol,
+    dual_tol,
+    rel_tol,
+    max_evals,
+    crash_d2,
+):
+    """The whole active-set allocation from a torque: scaled target, start choice, solve.
+
+    b = (tau - tau_fixed) * gain; the solve starts from the last working set unless b moved
+    by more than sqrt(crash_d2) since the last call (b_prev, updated in place).
+    Returns (v, ok, iterations, b).
+    """
+    b = np.empty(3)
+    d2 = 0.0
+    for k in range(3):
+        b[k] = (tau[k] - tau_fixed[k]) * gain[k]
+        d2 += (b[k] - b_prev[k]) ** 2
+        b_prev[k] = b[k]
+    v, ok, it = wls_power(
+        A,
+        w2,
+        pref_lin,
+        c,
+        budget,
+        b,
+        lo,
+        hi,
+        ws,
+        max_iter,
+        feas_tol,
+        dual_tol,
+        rel_tol,
+        max_evals,
+        d2 > crash_d2,
+    )
+    return v, ok, it, b

@@ -16,10 +16,11 @@ from radopt.allocation.power_search import MAX_EVALS, POWER_REL_TOL, solve_with_
 from radopt.allocation.result import Status
 
 try:  # the compiled kernel is optional; the NumPy route below gives the same iterates
+    from radopt.allocation._wls_kernel import wls_alloc as _kernel_alloc
     from radopt.allocation._wls_kernel import wls_box as _kernel
     from radopt.allocation._wls_kernel import wls_power as _kernel_power
 except ImportError:  # pragma: no cover - numba missing
-    _kernel = _kernel_power = None
+    _kernel = _kernel_power = _kernel_alloc = None
 
 _FEAS_TOL = 1e-12
 CRASH_DISTANCE2 = 0.05**2
@@ -120,7 +121,34 @@ class ActiveSetAllocator(Allocator):
         warm = ActiveSetAllocator.__new__(ActiveSetAllocator)
         warm.sp, warm.qp = sp, BoxWLS(sp.A, sp.w2, sp.v_pref, sp.c)
         warm._b_prev = np.zeros(3)
-        warm._solve_scaled(np.zeros(3), -np.ones(sp.m), np.ones(sp.m))
+        warm._solve_tau(np.zeros(3), -np.ones(sp.m), np.ones(sp.m))
+
+    def _solve_tau(self, tau, lo, hi):
+        """Fused path: target scaling, start choice and solve in one compiled call."""
+        if _kernel_alloc is None:
+            return super()._solve_tau(tau, lo, hi)
+        sp, qp = self.sp, self.qp
+        v, ok, it, b = _kernel_alloc(
+            qp.A,
+            sp.w2,
+            qp.pref_lin,
+            sp.c,
+            sp.power_budget,
+            tau,
+            sp.tau_fixed_Nm,
+            sp.tau_gain,
+            self._b_prev,
+            lo,
+            hi,
+            qp.ws,
+            qp.max_iter,
+            _FEAS_TOL,
+            _DUAL_TOL,
+            POWER_REL_TOL,
+            MAX_EVALS,
+            CRASH_DISTANCE2,
+        )
+        return v, b, (Status.OPTIMAL if ok else Status.FAILED), it
 
     def _solve_scaled(self, b, lo, hi):
         sp, qp = self.sp, self.qp
@@ -130,7 +158,7 @@ class ActiveSetAllocator(Allocator):
             # optimum (random targets: ~11 iterations instead of ~29).
             d = b - self._b_prev
             crash = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > CRASH_DISTANCE2
-            self._b_prev = b
+            self._b_prev[:] = b
             v, ok, it = _kernel_power(
                 qp.A,
                 sp.w2,

@@ -42,6 +42,12 @@ class Allocator(ABC):
     ) -> tuple[np.ndarray, Status, int]:
         """Return scaled v, status and iterations for target b and bounds lo <= v <= hi."""
 
+    def _solve_tau(self, tau: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+        """(v, b, status, iterations) from the physical torque; backends may fuse the steps."""
+        b = self.sp.rhs(tau)
+        v, status, iters = self._solve_scaled(b, lo, hi)
+        return v, b, status, iters
+
     def solve(self, tau_Nm, u_prev_K=None) -> AllocationResult:
         """Allocate torque tau_Nm (3,), N m; u_prev_K (n,) for the rate limit."""
         t0 = time.perf_counter()
@@ -55,12 +61,11 @@ class Allocator(ABC):
             if u_prev_K.shape != (self.problem.n,) or not np.all(np.isfinite(u_prev_K)):
                 raise InputError(f"u_prev_K must be {self.problem.n} finite values")
         sp = self.sp
-        b = sp.rhs(tau)
         lo, hi = sp.bounds(u_prev_K) if u_prev_K is not None else self._box_bounds
         try:
-            v, status, iters = self._solve_scaled(b, lo, hi)
+            v, b, status, iters = self._solve_tau(tau, lo, hi)
         except Exception:  # noqa: BLE001 - a backend failure is a result, not a crash
-            v, status, iters = np.clip(np.zeros(sp.m), lo, hi), Status.FAILED, 0
+            v, b, status, iters = np.clip(np.zeros(sp.m), lo, hi), sp.rhs(tau), Status.FAILED, 0
         dt_us = (time.perf_counter() - t0) * 1e6
         if not np.all(np.isfinite(v)):
             v, status = np.clip(np.zeros(sp.m), lo, hi), Status.FAILED
