@@ -51,6 +51,7 @@ class NmpcSettings:
     margin: float = 0.005
     observer_beta: float = 0.05
     rate_cap_radps: float = 1.5e-3
+    w_transverse: float = 30.0
     w_rate_cap: float = 1e3
 
 
@@ -132,7 +133,13 @@ class FullNMPC(Controller):
             y1 = m.outputs(x, uk, pv)
             qe = quat_multiply(qrc, x[0:4])
             res.append(wq * s.w_attitude * qe[1:4] / s.theta_scale_rad)
-            res.append(s.w_rate * (x[4:7] - wr) / s.rate_scale_radps)
+            # rate error; in rate mode the axes across the spin count w_transverse times more,
+            # since their integral is the wander of the spin axis in inertial space
+            de = (x[4:7] - wr) / s.rate_scale_radps
+            e_sp = wr / ca.sqrt(ca.dot(wr, wr) + 1e-30)  # smooth at wr = 0 (no NaN gradient)
+            de_par = ca.dot(e_sp, de) * e_sp
+            k_tr = 1 + (1 - wq) * (s.w_transverse - 1)
+            res.append(s.w_rate * (de_par + k_tr * (de - de_par)))
             # attitude mode: soft cap on the rate, so a short horizon never outruns the
             # thermal lag (hinge, piecewise linear: fine for Gauss-Newton)
             over = ca.fmax(ca.fabs(x[4:7] - wr) - s.rate_cap_radps, 0) / s.rate_cap_radps
