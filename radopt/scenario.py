@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from radopt.config import TomlReader
+from radopt.config import TomlReader, read_toml
 from radopt.dynamics.disturbances import gravity_gradient_gain_per_s2, nadir_inertial
 from radopt.dynamics.params import ModelParams
-from radopt.errors import InputError
+from radopt.dynamics.quaternion import check_unit_quaternion
 from radopt.physics.constants import SOLAR_PRESSURE_1AU_N_PER_M2
 from radopt.spacecraft.loader import PROBLEMS_DIR, load_spacecraft
 from radopt.spacecraft.model import Spacecraft
@@ -104,10 +104,18 @@ def read_mismatch(root: TomlReader, nominal: ModelParams) -> ModelParams:
     )
 
 
-def require_keys_known(r: TomlReader, allowed: set[str]) -> None:
-    """Top-level table check."""
-    extra = sorted(set(r.data) - allowed)
-    if extra:
-        raise InputError(
-            f"{r.fname}: {extra[0]}: unknown table or key; allowed: {', '.join(sorted(allowed))}"
-        )
+def open_problem(path: str | Path, tables: set[str]) -> tuple[TomlReader, Path]:
+    """Parse a problem file and reject unknown top-level tables (typos)."""
+    path = Path(path)
+    data, fname = read_toml(path)
+    root = TomlReader(fname, data)
+    root.unknown_keys(tables)
+    return root, path
+
+
+def read_initial(root: TomlReader) -> tuple[np.ndarray, np.ndarray]:
+    """The optional [initial] table: unit quaternion q (scalar first) and body rate, rad/s."""
+    ini = root.sub("initial", required=False)
+    ini.unknown_keys({"q", "w_radps"})
+    q0 = check_unit_quaternion(f"{root.fname}: initial.q", ini.vector("q", 4, [1, 0, 0, 0]))
+    return q0, ini.vector("w_radps", 3, [0.0, 0.0, 0.0])

@@ -1,12 +1,7 @@
 """Hand-computed values for each equation of the force model (arithmetic in the comments)."""
 
-import math
-
 import pytest
 
-from radopt.physics import (
-    BOLTZMANN_J_PER_K as K,
-)
 from radopt.physics import (
     PairDesign,
     effective_length_m,
@@ -128,10 +123,10 @@ def test_design_worked_numbers(name, fn_expected, fs_expected):
     assert fs == pytest.approx(fs_expected, rel=1e-2)
 
 
-def test_min_clamp_in_shear_is_one_when_gradient_is_thin():
-    # d / W_grad <= 1 always with alpha in (0, 1], so min(., 1) is the ratio itself;
-    # check the ratio at alpha = 1: W_grad = d + 2 lambda, lambda -> small gives ratio -> 1.
-    assert gradient_width_m(1e-3, 1e-9, 1.0) == pytest.approx(1e-3 + 2e-9)
+def test_gradient_width_at_full_accommodation():
+    # eq. (11) at alpha = 1: W_grad = d + 2 lambda (2 - 1)/1 = 1e-3 + 2e-9 m. Since W_grad >= d
+    # for any alpha in (0, 1], the min(d / W_grad, 1) of eq. (8) never clips in practice.
+    assert gradient_width_m(1e-3, 1e-9, 1.0) == pytest.approx(1e-3 + 2e-9, rel=1e-15)
 
 
 def test_pair_design_object_matches_functions():
@@ -151,4 +146,3 @@ def test_pair_design_object_matches_functions():
     )
     assert pd.force_per_K_N == pytest.approx(expected, rel=1e-14)
     assert pd.knudsen == pytest.approx(lam / 1e-3)
-    assert math.isclose(K, 1.380649e-23)

@@ -18,9 +18,8 @@ from radopt.allocation.result import Status
 try:  # the compiled kernel is optional; the NumPy route below gives the same iterates
     from radopt.allocation._wls_kernel import wls_alloc as _kernel_alloc
     from radopt.allocation._wls_kernel import wls_box as _kernel
-    from radopt.allocation._wls_kernel import wls_power as _kernel_power
 except ImportError:  # pragma: no cover - numba missing
-    _kernel = _kernel_power = _kernel_alloc = None
+    _kernel = _kernel_alloc = None
 
 _FEAS_TOL = 1e-12
 CRASH_DISTANCE2 = 0.05**2
@@ -117,11 +116,9 @@ class ActiveSetAllocator(Allocator):
         sp = self.sp
         self.qp = BoxWLS(sp.A, sp.w2, sp.v_pref, sp.c)
         self._b_prev = np.zeros(3)
-        # Load (or compile) the numba kernel now, so the first solve_time_us is a solve time.
-        warm = ActiveSetAllocator.__new__(ActiveSetAllocator)
-        warm.sp, warm.qp = sp, BoxWLS(sp.A, sp.w2, sp.v_pref, sp.c)
-        warm._b_prev = np.zeros(3)
-        warm._solve_tau(np.zeros(3), -np.ones(sp.m), np.ones(sp.m))
+        # Load (or compile) the numba kernel now, so the first solve_time_us is a solve time;
+        # a zero target leaves the working set empty and b_prev at zero, as set above.
+        self._solve_tau(np.zeros(3), -np.ones(sp.m), np.ones(sp.m))
 
     def _solve_tau(self, tau, lo, hi):
         """Fused path: target scaling, start choice and solve in one compiled call."""
@@ -151,31 +148,7 @@ class ActiveSetAllocator(Allocator):
         return v, b, (Status.OPTIMAL if ok else Status.FAILED), it
 
     def _solve_scaled(self, b, lo, hi):
+        """NumPy route (no numba): the same iteration and multiplier search in Python."""
         sp, qp = self.sp, self.qp
-        if _kernel_power is not None:
-            # Warm-start from the last working set when the target moved little (a control
-            # loop: typically 1 iteration); otherwise start from the clipped unconstrained
-            # optimum (random targets: ~11 iterations instead of ~29).
-            d = b - self._b_prev
-            crash = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > CRASH_DISTANCE2
-            self._b_prev[:] = b
-            v, ok, it = _kernel_power(
-                qp.A,
-                sp.w2,
-                qp.pref_lin,
-                sp.c,
-                sp.power_budget,
-                b,
-                lo,
-                hi,
-                qp.ws,
-                qp.max_iter,
-                _FEAS_TOL,
-                _DUAL_TOL,
-                POWER_REL_TOL,
-                MAX_EVALS,
-                crash,
-            )
-        else:
-            v, ok, it = solve_with_power_limit(qp.solve, b, lo, hi, sp.c, sp.power_budget)
+        v, ok, it = solve_with_power_limit(qp.solve, b, lo, hi, sp.c, sp.power_budget)
         return v, (Status.OPTIMAL if ok else Status.FAILED), it

@@ -12,7 +12,7 @@ divided by tau_ref (the largest singular value of B diag(dT_max)), so all data a
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -126,17 +126,11 @@ class AllocationProblem:
     def with_failed(self, failed) -> AllocationProblem:
         """Copy with another set of failed pairs: ints (held at 0) or (index, stuck_K)."""
         items = tuple((f, 0.0) if np.isscalar(f) else tuple(f) for f in failed)
-        return _replace(self, failed=items)
+        return replace(self, failed=items)
 
     def with_power_max(self, power_max_W: float) -> AllocationProblem:
         """Copy with another power limit (inf: none)."""
-        return _replace(self, power_max_W=power_max_W)
-
-
-def _replace(p: AllocationProblem, **kw) -> AllocationProblem:
-    from dataclasses import replace
-
-    return replace(p, **kw)
+        return replace(self, power_max_W=power_max_W)
 
 
 def problem_from_spacecraft(

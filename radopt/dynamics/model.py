@@ -22,8 +22,6 @@ The idealised actuator ("ideal") has x = [q, w] and u = body torque (N m), no th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import casadi as ca
 import numpy as np
 
@@ -40,14 +38,6 @@ from radopt.spacecraft.model import Spacecraft
 
 ACTUATORS = ("thermal", "ideal")
 CONTROLS = ("pair", "ted")
-
-
-@dataclass(frozen=True)
-class ModelOutputs:
-    """Names of the model's output function y(x, u, p), in order."""
-
-    names: tuple[str, ...]
-    sizes: tuple[int, ...]
 
 
 class AttitudeModel:

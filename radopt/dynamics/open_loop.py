@@ -10,16 +10,17 @@ from pathlib import Path
 
 import numpy as np
 
-from radopt.config import TomlReader, read_toml
+from radopt.config import TomlReader
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
 from radopt.dynamics.plant import Plant, Trajectory
-from radopt.dynamics.quaternion import attitude_error_angle_rad, check_unit_quaternion
+from radopt.dynamics.quaternion import attitude_error_angle_rad
 from radopt.scenario import (
     Disturbances,
+    open_problem,
     read_disturbances,
+    read_initial,
     read_mismatch,
-    require_keys_known,
     resolve_spacecraft,
 )
 
@@ -81,11 +82,8 @@ def _schedule(r: TomlReader, nu: int, k: int, dt: float, base_dir: Path) -> np.n
 
 def load_open_loop(path: str | Path) -> OpenLoopProblem:
     """Read an open-loop problem file (see problems/open_loop_step.toml)."""
-    path = Path(path)
-    data, fname = read_toml(path)
-    root = TomlReader(fname, data)
-    require_keys_known(
-        root,
+    root, path = open_problem(
+        path,
         {
             "problem",
             "initial",
@@ -105,10 +103,7 @@ def load_open_loop(path: str | Path) -> OpenLoopProblem:
     dt = pr.number("dt_s", 1.0, positive=True)
     dur = pr.number("duration_s", positive=True)
     k = int(round(dur / dt))
-    ini = root.sub("initial", required=False)
-    q0 = check_unit_quaternion(f"{fname}: initial.q", ini.vector("q", 4, [1, 0, 0, 0]))
-    w0 = ini.vector("w_radps", 3, [0.0, 0.0, 0.0])
-    x0 = model.initial_state(q0, w0)
+    x0 = model.initial_state(*read_initial(root))
     plant_params = read_mismatch(root, model.nominal_params())
     U = _schedule(root, model.nu, k, dt, path.parent)
     return OpenLoopProblem(pr.string("name", path.stem), model, plant_params, dist, dt, U, x0)

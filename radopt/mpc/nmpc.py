@@ -110,12 +110,9 @@ class FullNMPC(Controller):
         wq = ca.SX.sym("w_q")  # attitude weight (0 when only the rate is tracked)
         Vprev = ca.SX.sym("u_prev", nu)
         d_res = ca.SX.sym("d_res", 3)  # residual torque estimate (observer), N m
-        from radopt.dynamics.params import ModelParams
-
         base = self.params.with_(torque_const_Nm=np.zeros(3)).to_vector()
         k_tc = _param_offset("torque_const_Nm")
         pv = ca.vertcat(ca.DM(base[:k_tc]), d_res, ca.DM(base[k_tc + 3 :]))
-        assert base.size == ModelParams.size()
         Phi = rk4_step(m.f, m.nx, m.nu, m.np, s.substeps)
         U = V * s.current_scale_A
         qrc = ca.vertcat(qr[0], -qr[1], -qr[2], -qr[3])

@@ -7,17 +7,17 @@ from pathlib import Path
 
 import numpy as np
 
-from radopt.config import TomlReader, read_toml
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
-from radopt.dynamics.quaternion import check_unit_quaternion, quat_from_axis_angle, quat_multiply
+from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
 from radopt.mpc.base import Reference
 from radopt.mpc.nmpc import NmpcSettings
 from radopt.scenario import (
     Disturbances,
+    open_problem,
     read_disturbances,
+    read_initial,
     read_mismatch,
-    require_keys_known,
     resolve_spacecraft,
 )
 
@@ -72,11 +72,8 @@ class MpcScenario:
 
 def load_scenario(path: str | Path, *, duration_s: float | None = None) -> MpcScenario:
     """Read a closed-loop scenario (see problems/hold_srp.toml); duration_s shortens it."""
-    path = Path(path)
-    data, fname = read_toml(path)
-    root = TomlReader(fname, data)
-    require_keys_known(
-        root,
+    root, path = open_problem(
+        path,
         {
             "problem",
             "initial",
@@ -118,9 +115,7 @@ def load_scenario(path: str | Path, *, duration_s: float | None = None) -> MpcSc
     hold = (float(hw[0]), float(min(hw[1], dur)))
     if not hold[0] < hold[1]:
         hold = (0.0, dur)
-    ini = root.sub("initial", required=False)
-    q0 = check_unit_quaternion(f"{fname}: initial.q", ini.vector("q", 4, [1, 0, 0, 0]))
-    w0 = ini.vector("w_radps", 3, [0.0, 0.0, 0.0])
+    q0, w0 = read_initial(root)
     phases = []
     for ph in root.items("phases"):
         ph.unknown_keys({"t_s", "type", "axis", "angle_deg", "rate_rpm", "label"})

@@ -7,12 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
-from radopt.config import TomlReader, read_toml
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
 from radopt.dynamics.quaternion import check_unit_quaternion, quat_from_axis_angle, quat_multiply
 from radopt.errors import InputError
-from radopt.scenario import Disturbances, read_disturbances, require_keys_known, resolve_spacecraft
+from radopt.scenario import Disturbances, open_problem, read_disturbances, resolve_spacecraft
 from radopt.spacecraft.model import Spacecraft
 
 OBJECTIVES = ("min_time", "min_energy", "min_peak_power")
@@ -77,10 +76,10 @@ class OcpProblem:
 
 def load_ocp(path: str | Path) -> OcpProblem:
     """Read and validate an OCP problem file (see problems/slew_90deg.toml)."""
-    path = Path(path)
-    data, fname = read_toml(path)
-    root = TomlReader(fname, data)
-    require_keys_known(root, {"problem", "maneuver", "limits", "grid", "solver", "disturbances"})
+    root, path = open_problem(
+        path, {"problem", "maneuver", "limits", "grid", "solver", "disturbances"}
+    )
+    fname = root.fname
     pr = root.sub("problem")
     pr.unknown_keys(
         {

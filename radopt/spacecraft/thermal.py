@@ -9,6 +9,7 @@ radiation between the facing surfaces) and with the chamber wall at the sink tem
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -113,10 +114,8 @@ def steady_power_model(sc: Spacecraft):
     S = np.array([th.ted.seebeck_V_per_K for th in ths])
     R = np.array([th.ted.resistance_ohm for th in ths])
     K = np.array([th.ted.conductance_W_per_K for th in ths])
-    lumped = TedParams.__new__(TedParams)  # vectorised parameters, validated per pair above
-    object.__setattr__(lumped, "seebeck_V_per_K", S)
-    object.__setattr__(lumped, "resistance_ohm", R)
-    object.__setattr__(lumped, "conductance_W_per_K", K)
+    # the TED functions only read these three attributes; arrays make them vectorised
+    lumped = SimpleNamespace(seebeck_V_per_K=S, resistance_ohm=R, conductance_W_per_K=K)
 
     def total(u_K) -> float:
         u = np.abs(np.asarray(u_K, dtype=float))
