@@ -28,6 +28,16 @@ Rules that hold for every key:
 - `[a, b]` includes both ends, `(a, b]` excludes a. A *resource ceiling* bounds the memory or
   time a run takes (steps, horizons, intervals); the message says so.
 - A file must be UTF-8 text (a binary or UTF-16 file is reported as "not a UTF-8 TOML file").
+
+Limits (`[limits]`) follow one rule everywhere (`solve`, `mpc`, `compare-controllers`,
+`allocate`, `geometry`, the library's loaders): a key set in the problem file wins; else the
+spacecraft file's `[limits]`; else the one default of each limit: `dT_max_K` 2 K (the force
+model's validity, paper section 6), `power_max_W` 0.05 W, `current_max_A` the weakest TED's
+rating (the shipped spacecraft files set 0.2 A). The shipped problem files set none of the
+three, so editing the spacecraft file changes every command. Every summary (`summary.json`
+"limits", and the text output) gives each limit in force and where it came from ("problem
+file X", "spacecraft file Y" or "default (...)"). The ideal actuator's `torque_max_Nm` and the
+Knudsen band are problem-file keys with the defaults below.
 """
 
 
@@ -42,6 +52,7 @@ def _section(title: str, intro: str, tables: list[dict]) -> str:
 
 def render() -> str:
     """The text of docs/keys.md."""
+    from radopt.campaign import spec as campaign_spec
     from radopt.dynamics import open_loop
     from radopt.mpc import scenario as mpc_scenario
     from radopt.ocp import problem as ocp_problem
@@ -88,6 +99,15 @@ def render() -> str:
             "`[[schedule]]` (or the key `schedule_csv`). Each schedule entry holds from its "
             "t_s until the next; two entries may not start at the same time.",
             [all_shared, open_loop.KEYS],
+        ),
+        _section(
+            "Campaign files (`radopt campaign`, e.g. `problems/campaign_hold.toml`)",
+            "Tables `[campaign]`, `[[dispersions]]`, `[[requirements]]` (docs/montecarlo.md). "
+            "A dispersion's parameters depend on `dist`: normal and lognormal take mean, "
+            "sigma; uniform low, high; truncnormal mean, sigma, low, high; choice values "
+            "(and weights). Its `key` must be one of the dispersible keys listed in "
+            "docs/montecarlo.md; its values are checked like the scenario file's own.",
+            [campaign_spec.KEYS],
         ),
     ]
     return "".join(parts)

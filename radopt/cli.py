@@ -177,6 +177,11 @@ def _cmd_geometry(args: argparse.Namespace) -> int:
 
     sc = load_spacecraft(_spacecraft_file(args.spacecraft))
     rep = geometry_report(sc)
+    from pathlib import Path
+
+    from radopt.spacecraft.loader import knudsen_warnings
+
+    kn_warn = knudsen_warnings(sc.pairs, sc.sink_temperature_K, Path(sc.source).name)
     if args.plot:
         from radopt.allocation.plots import plot_geometry
 
@@ -185,9 +190,12 @@ def _cmd_geometry(args: argparse.Namespace) -> int:
         d = rep.to_dict()
         d["spacecraft"] = sc.name
         d["faces"] = sc.faces()
+        d["warnings"] = kn_warn
         _emit_json(d)
         return 0
     print(f"{sc.name}: {sc.n_pairs} pairs, dT_max {rep.dT_max_K:g} K, P_max {rep.power_max_W:g} W")
+    for msg in kn_warn:
+        print(f"WARNING: {msg}")
     print("B [N m/K], one row per body axis, one column per pair:")
     for axis, row in zip("xyz", rep.B_Nm_per_K, strict=True):
         print(f"  {axis}: " + " ".join(f"{v:+.2e}" for v in row))
@@ -405,18 +413,57 @@ def _add_dynamics(sub: argparse._SubParsersAction) -> None:
 # --- trajectory optimisation ---------------------------------------------------------------------
 
 
+def _add_to_summary(path: Any, extras: dict) -> None:
+    """Merge extras into a summary.json the library wrote (written whole again)."""
+    import json
+
+    try:
+        d = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return
+    d.update(extras)
+    write_json(path, d)
+
+
+def _print_limits(limits: dict | None) -> None:
+    """The limits in force and where each came from (text output)."""
+    if not limits:
+        return
+    from radopt.scenario import limits_text
+
+    print("  limits: " + "; ".join(limits_text(limits)))
+
+
+def _solve_precheck_note(prob):
+    """The pre-check's tight-time-budget note for an OCP (None when the budget is roomy)."""
+    from radopt.ocp.feasibility import time_budget_note, time_lower_bound
+
+    return time_budget_note(prob, time_lower_bound(prob))
+
+
+def _solve_progress_line(args: argparse.Namespace):
+    """IPOPT progress on stderr: on a terminal (not with --json), or asked for (--progress)."""
+    from radopt.ocp.progress import ProgressLine
+
+    if args.progress or (not args.json and sys.stderr.isatty()):
+        return ProgressLine(sys.stderr)
+    return None
+
+
 def _cmd_solve(args: argparse.Namespace) -> int:
     import dataclasses
     from pathlib import Path
 
     from radopt.ocp import load_ocp, solve_ocp, write_outputs
-    from radopt.ocp.solve import compare_eigenaxis
+    from radopt.ocp.solve import compare_eigenaxis, summary_extras
     from radopt.outdir import locked_out_dir
 
     limit = args.time_limit
     if limit is not None and not (math.isfinite(limit) and limit > 0):
         raise InputError(f"--time-limit must be a finite number of seconds > 0, got {limit!r}")
-    prob = load_ocp(resolve_problem(args.file, kind="ocp"))
+    src = resolve_problem(args.file, kind="ocp")
+    prob = load_ocp(src)
+    extras = summary_extras(prob)  # summary.json "limits" and "provenance"
     if limit is not None:
         prob = dataclasses.replace(prob, time_limit_s=float(limit))
     out = Path(args.out or f"results/{prob.name}")
@@ -427,18 +474,30 @@ def _cmd_solve(args: argparse.Namespace) -> int:
                 f"{prob.model.actuator} actuator); IPOPT log: {out / 'ipopt.log'}",
                 flush=True,
             )
+            note = _solve_precheck_note(prob)
+            if note is not None:
+                print(f"  pre-check: {note}", flush=True)
+        bar = _solve_progress_line(args)  # IPOPT's iterations on stderr (None: quiet)
         try:
-            res = solve_ocp(prob, log_file=out / "ipopt.log")
+            res = solve_ocp(prob, log_file=out / "ipopt.log", progress=bar)
             if res.status.usable and prob.compare_eigenaxis and prob.maneuver == "slew":
-                res = compare_eigenaxis(prob, res, log_file=out / "ipopt_eigenaxis.log")
+                res = compare_eigenaxis(
+                    prob, res, log_file=out / "ipopt_eigenaxis.log", progress=bar
+                )
         except KeyboardInterrupt as exc:  # SIGINT or SIGTERM: say what was done, then stop
+            if bar is not None:
+                bar.close()
             partial = dict(getattr(exc, "radopt_partial", {}) or {})
-            summary = {"name": prob.name, "status": "interrupted", **partial}
+            summary = {"name": prob.name, "status": "interrupted", **partial, **extras}
             write_json(out / "summary.json", summary)
             _interrupted(exc, f"IPOPT stopped; summary in {out / 'summary.json'}")
             raise
+        if bar is not None:
+            bar.close()
         write_outputs(prob, res, out)
+        _add_to_summary(out / "summary.json", extras)
     d = res.to_dict()
+    d.update(extras)
     d["out_dir"] = str(out)
     if args.json:
         _emit_json(d)
@@ -456,6 +515,12 @@ def _cmd_solve(args: argparse.Namespace) -> int:
                 f"{r['final_rate_error_radps']:.3g} rad/s, worst limit excess "
                 f"{100 * r['max_violation_rel']:.3g} %"
             )
+            if r.get("post_coast_s"):
+                print(
+                    f"after {r['post_coast_s']:g} s of coast (currents off): drift "
+                    f"{r['post_coast_drift_arcsec']:.3g} arcsec, rate error "
+                    f"{r['post_coast_rate_radps']:.3g} rad/s"
+                )
             if res.eigenaxis:
                 print(
                     f"eigenaxis manoeuvre: {res.eigenaxis.final_time_s:.2f} s "
@@ -464,6 +529,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
                 )
         for msg in res.diagnosis:
             print(f"  {msg}")
+        _print_limits(extras["limits"])
         print(f"outputs in {out}/")
     return 0 if res.status.usable else 1
 
@@ -480,6 +546,12 @@ def _add_ocp(sub: argparse._SubParsersAction) -> None:
         default=None,
         metavar="S",
         help="IPOPT wall-clock limit, s (overrides [solver] max_wall_time_s)",
+    )
+    s.add_argument(
+        "--progress",
+        action="store_true",
+        help="IPOPT progress (iteration, objective, infeasibility) on stderr even when it is "
+        "not a terminal (on a terminal it shows anyway, except with --json)",
     )
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=_cmd_solve)
@@ -550,7 +622,15 @@ def _cmd_mpc(args: argparse.Namespace) -> int:
             f"  pointing over the hold window {s['hold_window_s']}: RMS "
             f"{_fmt(s['pointing_rms_arcsec'])} arcsec, max {_fmt(s['pointing_max_arcsec'])} "
             "arcsec"
+            + ("" if s.get("pointing_kind", "attitude") == "attitude" else " (spin-axis error)")
         )
+        if s.get("steady_window_s"):
+            print(
+                f"  steady state {s['steady_window_s']} (last half of the window): RMS "
+                f"{_fmt(s['steady_pointing_rms_arcsec'])} arcsec, max "
+                f"{_fmt(s['steady_pointing_max_arcsec'])} arcsec; rate error RMS "
+                f"{_fmt(s['steady_rate_error_rms_radps'], '.3g')} rad/s"
+            )
         st = s["solve_time_ms"]
         print(
             f"  controller step: median {_fmt(st['median'], '.3g')} ms, p95 "
@@ -572,6 +652,7 @@ def _cmd_mpc(args: argparse.Namespace) -> int:
             )
         if (ft := _failures_text(s)) is not None:
             print(ft)
+        _print_limits(s.get("limits"))
         print(f"outputs in {out}/ (summary.json, log.jsonl, run.npz, closed_loop.png)")
     if s.get("status") == "plant_failed":
         raise PlantError(s["error"])
@@ -580,9 +661,18 @@ def _cmd_mpc(args: argparse.Namespace) -> int:
 
 def _cmd_compare_controllers(args: argparse.Namespace) -> int:
     from radopt.mpc.runner import run_closed_loop
-    from radopt.mpc.scenario import CONTROLLERS, load_scenario
+    from radopt.mpc.scenario import COMPARED_CONTROLLERS, CONTROLLERS, load_scenario
     from radopt.outdir import locked_out_dir
 
+    names = COMPARED_CONTROLLERS
+    if args.controllers is not None:
+        names = tuple(n.strip() for n in args.controllers.split(","))
+        bad = [n for n in names if n not in CONTROLLERS]
+        if bad or not names:
+            raise InputError(
+                f"--controllers: expected comma-separated names from {', '.join(CONTROLLERS)}, "
+                f"got {args.controllers!r}"
+            )
     sc = load_scenario(
         resolve_problem(args.file, kind="scenario"),
         duration_s=args.duration,
@@ -590,15 +680,20 @@ def _cmd_compare_controllers(args: argparse.Namespace) -> int:
         estimator=args.estimator,
     )
     rows = []
-    with locked_out_dir(args.out):
-        for c in CONTROLLERS:
-            out = f"{args.out}/{c}" if args.out else None
+    runs = {}
+    base = args.out or f"results/{sc.name}_compare"
+    with locked_out_dir(base):
+        for c in names:
+            out = f"{base}/{c}"
             try:
-                rows.append(run_closed_loop(sc, c, out, progress=not args.json).summary)
+                runs[c] = run_closed_loop(sc, c, out, progress=not args.json)
+                rows.append(runs[c].summary)
             except KeyboardInterrupt as exc:
-                if out is not None:
-                    _interrupted(exc, f"summary of the steps done in {out}/summary.json")
+                _interrupted(exc, f"summary of the steps done in {out}/summary.json")
                 raise
+        from radopt.mpc.plots import plot_compare
+
+        figure = str(plot_compare(runs, sc, f"{base}/compare_controllers.png"))
     failed = [r for r in rows if r.get("status") == "plant_failed"]
     plant_error = (
         RadoptError(f"controller {failed[0]['controller']}: {failed[0]['error']}")
@@ -606,7 +701,7 @@ def _cmd_compare_controllers(args: argparse.Namespace) -> int:
         else None
     )
     if args.json:
-        _emit_json({"scenario": sc.name, "controllers": rows})
+        _emit_json({"scenario": sc.name, "controllers": rows, "figure": figure})
         if plant_error is not None:
             raise plant_error
         return 0
@@ -636,6 +731,7 @@ def _cmd_compare_controllers(args: argparse.Namespace) -> int:
         )
     if rows and (ft := _failures_text(rows[0])) is not None:
         print(f"status {rows[0].get('status')}:{ft}")
+    print(f"overlay figure {figure}; each controller's outputs in {base}/<controller>/")
     if plant_error is not None:
         raise plant_error
     return 0
@@ -646,12 +742,30 @@ def _cmd_bench_mpc(args: argparse.Namespace) -> int:
     from radopt.mpc.scenario import load_scenario
 
     sc = load_scenario(resolve_problem(args.file or "hold_srp", kind="scenario"))
-    d = bench_mpc(sc, steps=args.steps, ipopt_steps=args.ipopt_steps)
+    horizons = tuple(int(h) for h in args.horizons.split(",")) if args.horizons else ()
+    d = bench_mpc(
+        sc,
+        steps=args.steps,
+        ipopt_steps=args.ipopt_steps,
+        sweep=bool(horizons),
+        sweep_horizons=horizons,
+        sweep_steps=args.sweep_steps,
+        dense_max_horizon=args.dense_max_horizon,
+        with_peers=args.peers,
+    )
+    if horizons and args.plot:
+        from radopt.mpc.bench import plot_horizon_sweep
+
+        plot_horizon_sweep(d["horizon_sweep"], args.plot)
     if args.json:
         _emit_json(d)
         return 0
     print(f"median controller step on {sc.name} (first step excluded):")
     print(f"  full NMPC (RTI):         {d['full_nmpc_median_ms']:.3g} ms")
+    print(
+        f"  full-ms (structured):    {d['full_ms_median_ms']:.3g} ms "
+        f"(dense full NMPC is {d['full_nmpc_over_full_ms']:.1f}x this)"
+    )
     print(
         f"  IPOPT, same NLP:         {d['ipopt_median_ms']:.3g} ms "
         f"({d['ipopt_over_full_nmpc']:.1f}x the RTI step; target >= 15x)"
@@ -661,6 +775,16 @@ def _cmd_bench_mpc(args: argparse.Namespace) -> int:
         f"(full NMPC is {d['full_nmpc_over_torque_mpc']:.1f}x this; target >= 5x)"
     )
     print(f"  PD + allocator:          {d['pd_median_ms']:.3g} ms")
+    for kind in ("dense", "structured") if horizons else ():
+        row = ", ".join(
+            f"N={p['horizon']} skipped"
+            if p.get("skipped")
+            else f"N={p['horizon']} {p['step_median_ms']:.3g} ms (set-up {p['setup_s']:.3g} s)"
+            for p in d["horizon_sweep"][kind]
+        )
+        print(f"  horizon sweep, {kind}: {row}")
+    m = d["machine"]
+    print(f"  machine: load {m['load_1min']:.2f} (1 min) on {m['cpus']} CPUs")
     return 0
 
 
@@ -702,7 +826,7 @@ def _cmd_summarize(args: argparse.Namespace) -> int:
 def _add_mpc(sub: argparse._SubParsersAction) -> None:
     m = sub.add_parser("mpc", help="fly a closed-loop scenario")
     m.add_argument("file", help="scenario TOML or shipped name, e.g. hold_srp")
-    m.add_argument("--controller", default="full", help="full | torque | pd")
+    m.add_argument("--controller", default="full", help="full | full-ipopt | torque | pd")
     m.add_argument("--duration", type=float, default=None, help="shorten the run, s")
     m.add_argument(
         "--estimator",
@@ -723,7 +847,17 @@ def _add_mpc(sub: argparse._SubParsersAction) -> None:
         help="override [estimator] type: mekf (sensors + filters) or truth (oracle)",
     )
     c.add_argument(
-        "--out", type=_folder_arg, default=None, help="folder for each controller's outputs"
+        "--out",
+        type=_folder_arg,
+        default=None,
+        help="folder for the overlay figure and each controller's outputs "
+        "(default results/<name>_compare)",
+    )
+    c.add_argument(
+        "--controllers",
+        default=None,
+        metavar="A,B",
+        help="comma-separated subset of full, full-ipopt, torque, pd (default full,torque,pd)",
     )
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=_cmd_compare_controllers)
@@ -737,6 +871,20 @@ def _add_mpc(sub: argparse._SubParsersAction) -> None:
     bm.add_argument("--file", default=None, help="scenario TOML or shipped name (hold_srp)")
     bm.add_argument("--steps", type=_int_arg(2, BENCH_STEPS_MAX), default=40)
     bm.add_argument("--ipopt-steps", type=_int_arg(2, BENCH_STEPS_MAX), default=15)
+    bm.add_argument(
+        "--horizons",
+        default=None,
+        help="horizon sweep of the dense and structured NMPC, e.g. 10,20,40,80 (default: none)",
+    )
+    bm.add_argument("--sweep-steps", type=_int_arg(2, BENCH_STEPS_MAX), default=10)
+    bm.add_argument(
+        "--dense-max-horizon",
+        type=_int_arg(1, 10_000),
+        default=40,
+        help="skip the dense NMPC above this horizon (N = 80 needs ~10 GB; default 40)",
+    )
+    bm.add_argument("--peers", action="store_true", help="also run the peers (HPIPM route, ...)")
+    bm.add_argument("--plot", default=None, help="PNG of step time against the horizon")
     bm.add_argument("--json", action="store_true")
     bm.set_defaults(func=_cmd_bench_mpc)
 
@@ -830,6 +978,128 @@ def _add_design(sub: argparse._SubParsersAction) -> None:
     s.set_defaults(func=run)
 
 
+# --- campaign --------------------------------------------------------------------------------
+
+
+def _print_campaign(rep: dict) -> None:
+    print(
+        f"{rep['runs']} runs: {rep['completed']} completed, {rep['failed']} failed; "
+        f"table {rep['results']}"
+    )
+    for name in ("pointing_rms_arcsec", "knowledge_rms_arcsec", "peak_power_W"):
+        st = rep["metrics"].get(name)
+        if st and st["mean"] is not None:
+            print(
+                f"  {name:22s} mean {st['mean']:.4g}  p95 {st['p95']:.4g}  "
+                f"p99.7 {st['p997']:.4g}  max {st['max']:.4g}"
+            )
+    for r in rep["requirements"]:
+        v = "none" if r["value"] is None else f"{r['value']:.4g}"
+        verdict = "PASSED" if r["passed"] else "FAILED"
+        print(
+            f"  {r['metric']} <= {r['max']:g} in {100 * r['quantile']:g} % of runs: {v} {verdict}"
+        )
+    if rep.get("runs_per_s"):
+        print(f"  {rep['wall_s']:.1f} s wall, {rep['runs_per_s']:.3g} runs/s")
+
+
+def _cmd_campaign(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    if args.target == "replay":
+        return _cmd_campaign_replay(args)
+    if args.rest:
+        raise InputError(
+            f"campaign: unexpected {' '.join(args.rest)!r} (radopt campaign FILE [options] or "
+            "radopt campaign replay DIR RUN_ID)"
+        )
+    from radopt.campaign import load_campaign, run_campaign
+
+    spec = load_campaign(args.target, runs=args.runs, duration_s=args.duration)
+    out = Path(args.out or f"results/campaign_{spec.name}")
+    res = run_campaign(
+        spec,
+        out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        progress=not args.json,
+    )
+    if args.json:
+        _emit_json(res.report)
+    else:
+        _print_campaign(res.report)
+        print(f"outputs in {out}/ (summary.json, figures/, worst/)")
+    return 0
+
+
+def _cmd_campaign_replay(args: argparse.Namespace) -> int:
+    from radopt.campaign import replay
+
+    for name in ("runs", "duration", "workers", "scheduler"):
+        if getattr(args, name) is not None:
+            raise InputError(f"campaign replay: --{name} does not apply to a replay")
+    if args.resume:
+        raise InputError("campaign replay: --resume does not apply to a replay")
+    if len(args.rest) != 2:
+        raise InputError("campaign replay: expected DIR RUN_ID")
+    folder, rid = args.rest
+    try:
+        run_id = int(rid, 10)
+    except ValueError:
+        raise InputError(f"campaign replay: RUN_ID must be a whole number, got {rid!r}") from None
+    rep = replay(folder, run_id, args.out)
+    if args.json:
+        _emit_json(rep)
+    else:
+        same = "matches the table" if rep["matches_table"] else "DIFFERS from the table"
+        print(f"run {run_id} re-flown into {rep['out']}: {same}")
+        for k, v in rep["metrics"].items():
+            if v is not None:
+                print(f"  {k:26s} {v:.6g}")
+        for k, d in rep["differences"].items():
+            print(f"  differs: {k}: table {d['table']!r}, replay {d['replay']!r}")
+    return 0 if rep["matches_table"] else 1
+
+
+def _add_campaign(sub: argparse._SubParsersAction) -> None:
+    c = sub.add_parser(
+        "campaign",
+        help="Monte Carlo campaign on Dask (radopt campaign FILE | campaign replay DIR RUN_ID)",
+        description="radopt campaign FILE [options]: fly a dispersed campaign; "
+        "radopt campaign replay DIR RUN_ID [--out D]: re-fly one run of it with full logs.",
+    )
+    c.add_argument("target", help="campaign file (path or shipped name), or 'replay'")
+    c.add_argument("rest", nargs="*", help="after 'replay': DIR RUN_ID")
+    c.add_argument("--runs", type=_int_arg(1, 1_000_000), default=None, help="number of runs")
+    c.add_argument(
+        "--duration",
+        type=_float_arg(1e-3, 1e6, "s"),
+        default=None,
+        help="length of every run, s (at most the scenario's duration_s)",
+    )
+    c.add_argument(
+        "--workers",
+        type=_int_arg(1, 512),
+        default=None,
+        help="local worker processes, one thread each (default: one per core)",
+    )
+    c.add_argument(
+        "--scheduler",
+        default=None,
+        help="a Dask scheduler address (tcp://host:port) or scheduler file: run there",
+    )
+    c.add_argument(
+        "--out",
+        type=_folder_arg,
+        default=None,
+        help="output folder (default results/campaign_<name>; replay: DIR/replay/run_N)",
+    )
+    c.add_argument("--resume", action="store_true", help="skip the runs already in the table")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=_cmd_campaign)
+
+
 # --- entry point -----------------------------------------------------------------------------
 
 _REGISTRARS: list[Callable[[argparse._SubParsersAction], None]] = [
@@ -840,6 +1110,7 @@ _REGISTRARS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_mpc,
     _add_problems,
     _add_design,
+    _add_campaign,
 ]
 
 
@@ -851,7 +1122,10 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The radopt argument parser with every sub-command registered."""
+    from radopt import __version__
+
     parser = _Parser(prog="radopt", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"radopt {__version__}")
     sub = parser.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
     for register in _REGISTRARS:
         register(sub)
@@ -887,6 +1161,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: --help (0) or a bad argument (2, one line printed)
         return exc.code if isinstance(exc.code, int) else 2
     previous = install_sigterm()  # SIGTERM takes SIGINT's path: summary, message, exit 143
+    from radopt.log import route_warnings_to_logger
+
+    restore_stderr = route_warnings_to_logger()  # cvxpy / CasADi warnings: to the logger
     try:
         status = int(args.func(args))
         sys.stdout.flush()  # a reader that went away shows here, not at interpreter exit
@@ -911,6 +1188,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return EXIT_SIGTERM if term else EXIT_SIGINT
     finally:
+        restore_stderr()
         restore_sigterm(previous)
 
 

@@ -197,10 +197,19 @@ def read_mismatch(root: TomlReader, nominal: ModelParams) -> ModelParams:
     )
 
 
-def open_problem(path: str | Path, tables: set[str]) -> tuple[TomlReader, Path]:
-    """Parse a problem file (a path or a shipped name) and reject unknown top-level tables."""
+def open_problem(
+    path: str | Path, tables: set[str], overrides: dict | None = None
+) -> tuple[TomlReader, Path]:
+    """Parse a problem file (a path or a shipped name) and reject unknown top-level tables.
+
+    overrides maps dotted keys ("mismatch.force_gain", "sensors.gyro.arw_rad_per_sqrt_s",
+    "failures") to values set in the parsed file before it is read, so they pass the same
+    checks as the file's own values (a Monte Carlo campaign's dispersions).
+    """
     path = resolve_problem(path)
     data, fname = read_toml(path)
+    for dotted, value in (overrides or {}).items():
+        set_dotted(data, dotted, value, fname)
     root = TomlReader(fname, data)
     root.unknown_keys(tables)
     return root, path
@@ -212,3 +221,88 @@ def read_initial(root: TomlReader) -> tuple[np.ndarray, np.ndarray]:
     ini.unknown_keys({"q", "w_radps"})
     q0 = check_unit_quaternion(f"{root.fname}: initial.q", ini.key(KEYS, "initial.q"))
     return q0, ini.key(KEYS, "initial.w_radps")
+
+
+def set_dotted(data: dict, dotted: str, value, fname: str = "file") -> None:
+    """Set data["a"]["b"]["c"] = value for dotted = "a.b.c", creating missing tables; value
+    None removes the key (an empty ``failures`` list: no failures)."""
+    parts = dotted.split(".")
+    node = data
+    for i, part in enumerate(parts[:-1]):
+        nxt = node.setdefault(part, {})
+        if not isinstance(nxt, dict):
+            where = ".".join(parts[: i + 1])
+            raise InputError(f"{fname}: {where} is not a table; cannot set {dotted}")
+        node = nxt
+    if value is None:
+        node.pop(parts[-1], None)
+    else:
+        node[parts[-1]] = value
+
+
+SPACECRAFT_LIMIT_KEYS = ("dT_max_K", "power_max_W", "current_max_A")
+"""[limits] keys a problem file shares with its spacecraft file."""
+
+
+def effective_limits(lim: TomlReader, keys: dict[str, Key], sc: Spacecraft) -> Spacecraft:
+    """The spacecraft with the limits in force: one rule for every problem file.
+
+    A key set in the problem file's [limits] wins; else the spacecraft file's; else the one
+    default of radopt.spacecraft.model.LIMIT_DEFAULTS (current_max_A: the weakest TED's
+    rating). Limits.sources says where each value came from (limits_report).
+    """
+    import dataclasses
+
+    src = dict(sc.limits.sources)
+    vals: dict = {}
+    for k in SPACECRAFT_LIMIT_KEYS:
+        base = sc.current_max_A if k == "current_max_A" else getattr(sc.limits, k)
+        vals[k] = lim.key(keys, f"limits.{k}", base)
+        if lim.has(k):
+            src[k] = f"problem file {lim.fname}"
+    rating = min(p.ted.current_max_A for p in sc.pairs)
+    if vals["current_max_A"] > rating:
+        raise lim.fail(
+            "current_max_A",
+            f"{vals['current_max_A']!r} A exceeds the weakest TED's rating {rating:g} A",
+        )
+    limits = dataclasses.replace(sc.limits, **vals, sources=tuple(sorted(src.items())))
+    return dataclasses.replace(sc, limits=limits)
+
+
+def limits_report(sc: Spacecraft, extra: dict | None = None) -> dict:
+    """{key: {"value": v, "source": s}} of the limits in force (summary.json "limits").
+
+    extra adds problem-only limits as key -> (value, source)."""
+    out = {}
+    for k in SPACECRAFT_LIMIT_KEYS:
+        v = sc.current_max_A if k == "current_max_A" else getattr(sc.limits, k)
+        out[k] = {"value": v, "source": sc.limits.source(k)}
+    for k, (v, s) in (extra or {}).items():
+        out[k] = {"value": v.tolist() if hasattr(v, "tolist") else v, "source": s}
+    return out
+
+
+def limits_text(report: dict) -> list[str]:
+    """One line per limit of a limits_report, for the CLI's text output."""
+    return [f"{k} = {v['value']} ({v['source']})" for k, v in report.items()]
+
+
+def file_limits_report(
+    path: str | Path, sc: Spacecraft, values: dict, defaults: dict[str, str] | None = None
+) -> dict:
+    """limits_report for a problem already loaded: values (key -> value in force) with the
+    source of each read from the file's [limits] table (problem file), else the spacecraft's
+    (Limits.sources), else defaults[key] (a problem-only key left at its default)."""
+    data, fname = read_toml(Path(path), "problem file")
+    given = data.get("limits") if isinstance(data.get("limits"), dict) else {}
+    out = {}
+    for k, v in values.items():
+        if k in given:
+            src = f"problem file {fname}"
+        elif k in SPACECRAFT_LIMIT_KEYS:
+            src = sc.limits.source(k)
+        else:
+            src = f"default ({(defaults or {}).get(k, 'the key default, docs/keys.md')})"
+        out[k] = {"value": v.tolist() if hasattr(v, "tolist") else v, "source": src}
+    return out

@@ -255,3 +255,207 @@ def test_compiled_kernel_matches_numpy_route(prob):
             v2, ok2, _ = n.solve_numpy(mu, b, lo, hi)
             assert ok1 and ok2
             np.testing.assert_allclose(v1, v2, atol=1e-8)
+
+
+# --- the whole call: extras computed on first read, the same as computed eagerly -----------
+
+
+def eager_result(alloc, tau, v, b, lo, hi, status, iters, dt_us):
+    """The result record as Allocator._result built it eagerly (reference, written here)."""
+    from radopt.allocation import AllocationResult
+    from radopt.allocation.base import ACTIVE_TOL, ATTAINABLE_REL_TOL
+
+    sp, p = alloc.sp, alloc.problem
+    u = sp.u_from_v(v)
+    achieved = p.B_Nm_per_K @ u
+    viol_box = float(np.max(np.maximum(0.0, np.maximum(lo - v, v - hi)), initial=0.0))
+    pw_scaled = sp.power_scaled(v)
+    viol_pow = max(0.0, pw_scaled - sp.power_budget) if p.has_power_limit else 0.0
+    err = np.linalg.norm(achieved - tau)
+    tnorm = np.linalg.norm(tau)
+    return AllocationResult(
+        method=alloc.name,
+        status=status,
+        u_K=u,
+        torque_cmd_Nm=tau,
+        torque_Nm=achieved,
+        objective=sp.objective(v, b),
+        power_W=p.power_W(u),
+        power_bound_W=p.power_bound_W(u),
+        active_lower=tuple(int(i) for i in sp.free[v <= lo + ACTIVE_TOL]),
+        active_upper=tuple(int(i) for i in sp.free[v >= hi - ACTIVE_TOL]),
+        power_active=bool(p.has_power_limit and pw_scaled >= sp.power_budget * (1 - 1e-6)),
+        iterations=int(iters),
+        solve_time_us=dt_us,
+        attainable=bool(err <= ATTAINABLE_REL_TOL * tnorm or tnorm == 0),
+        max_violation_rel=max(viol_box, viol_pow),
+        message=alloc._message,
+    )
+
+
+def assert_same_fields(r, ref):
+    from radopt.allocation.result import FIELDS
+
+    for f in FIELDS:
+        a, b = getattr(r, f), getattr(ref, f)
+        assert type(a) is type(b), f
+        if isinstance(a, np.ndarray):
+            assert a.dtype == b.dtype and np.array_equal(a, b), f  # bit for bit
+        else:
+            assert a == b, f
+
+
+@pytest.mark.parametrize("method", ["active-set", "daqp", "pinv-clip"])
+def test_lazy_extras_equal_the_eager_record(method, prob):
+    """Every field, read in either order, equals the eager computation from the same solve:
+    attainable, saturated and power-limited torques, failed (zero and stuck) pairs, rate limit."""
+    if method not in ALL:
+        pytest.skip(f"{method} not installed")
+    cases = [
+        (prob, None),
+        (prob.with_power_max(np.inf), None),
+        (prob.with_failed([3, 17, (5, 0.7)]), None),
+        (AllocationProblem(**{**prob.__dict__, "rate_limit_K_per_s": np.full(24, 0.3)}), 0.2),
+    ]
+    n_checked = 0
+    for k, (p, u_prev_val) in enumerate(cases):
+        alloc = make_allocator(p, method)
+        seen = []
+        real = alloc._result
+
+        def spy(*args, _real=real, _seen=seen, _alloc=alloc):
+            out = _real(*args)
+            _seen.append(eager_result(_alloc, *args))
+            return out
+
+        alloc._result = spy
+        ts = np.vstack([torques(p, 4, 0.3, 10 + k), torques(p, 4, 2.0, 20 + k), [[0, 0, 0]]])
+        for j, tau in enumerate(ts):
+            u_prev = None if u_prev_val is None else np.full(p.n, u_prev_val)
+            r = alloc.solve(tau, u_prev)
+            if j % 2:  # the true power first, then the rest; or the other way round
+                _ = r.power_W
+            assert_same_fields(r, seen[-1])
+            n_checked += 1
+        assert any(not x.attainable for x in seen) and any(x.attainable for x in seen)
+    assert n_checked == 36
+
+
+def test_result_pickles_and_copies_with_every_field(prob):
+    import copy
+    import pickle
+
+    from radopt.allocation.result import FIELDS
+
+    r = make_allocator(prob).solve(torques(prob, 1, 2.0, 3)[0])
+    for other in (pickle.loads(pickle.dumps(r)), copy.deepcopy(r)):
+        assert "_deferred" not in other.__dict__
+        for f in FIELDS:
+            a, b = getattr(r, f), getattr(other, f)
+            assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, f
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.power_W = 0.0
+
+
+def test_result_keeps_its_own_torque(prob):
+    """The record reads the commanded torque later: a caller's buffer reused is no matter."""
+    alloc = make_allocator(prob)
+    seen = []
+    real = alloc._result
+    alloc._result = lambda *a: (seen.append(eager_result(alloc, a[0].copy(), *a[1:])), real(*a))[1]
+    buf = torques(prob, 1, 2.0, 4)[0]
+    r = alloc.solve(buf)
+    buf[:] = 0.0
+    assert_same_fields(r, seen[0])
+
+
+# --- at scale: iteration cap from the problem, exact fallback, 100 % success at 192 pairs ---
+
+
+def test_fallback_to_an_exact_backend_when_the_active_set_gives_up(prob):
+    """Cap forced to 1 iteration: the request is solved by the exact fallback (DAQP, else
+    Clarabel), optimal, and the record says so; the next request warm-starts and converges."""
+    from radopt.allocation.active_set import FALLBACKS
+
+    alloc = make_allocator(prob)
+    ex = alloc.fallback()
+    if ex is None:
+        pytest.skip(f"none of {FALLBACKS} installed")
+    alloc.qp.max_iter = 1
+    box = make_allocator(prob.with_power_max(np.inf))
+    box.qp.max_iter = 1
+    fell = 0
+    for a, p, tau in [(box, box.problem, t) for t in torques(prob, 4, 1.0, 8)] + [
+        (alloc, prob, t) for t in torques(prob, 4, 1.5, 2)
+    ]:
+        r = a.solve(tau)
+        if r.solved_by == a.name:  # converged in one iteration: nothing to fall back on
+            assert r.message == "" and r.status is Status.OPTIMAL
+            continue
+        fell += 1
+        assert r.solved_by == ex.name and r.method == "active-set"
+        assert r.status is Status.OPTIMAL and r.ok
+        assert f"solved by {ex.name}" in r.message and "cap of 1 per box solve" in r.message
+        assert r.to_dict()["solved_by"] == ex.name
+        q = make_allocator(p, ex.name).solve(tau)  # the backend itself, on its own
+        np.testing.assert_array_equal(r.u_K, q.u_K)
+        if p.has_power_limit:
+            assert r.power_active and kkt_residual(p, r.u_K, tau) < 1e-5
+        else:
+            u_ref = reference_box(p, tau)
+            assert abs(r.torque_error_Nm - np.linalg.norm(p.B_Nm_per_K @ u_ref - tau)) <= (
+                TOL_TORQUE * np.linalg.norm(tau)
+            )
+    assert fell >= 6
+    alloc.qp.max_iter = 200
+    r = alloc.solve(torques(prob, 1, 1.5, 2)[0] * 1.01)  # near the last: warm from its bounds
+    assert r.solved_by == "active-set" and r.status is Status.OPTIMAL
+
+
+def test_no_fallback_installed_reports_failure(prob, monkeypatch):
+    alloc = make_allocator(prob)
+    alloc.qp.max_iter = 1
+    monkeypatch.setattr(alloc, "_exact", None)
+    r = alloc.solve(torques(prob, 1, 1.5, 2)[0])
+    assert r.status is Status.FAILED and not r.ok
+    assert "no exact fallback installed" in r.message and r.solved_by == "active-set"
+
+
+def test_iteration_cap_grows_with_the_problem():
+    from radopt.allocation.active_set import iteration_cap
+
+    assert iteration_cap(24) == 200  # unchanged on the shipped layout
+    assert iteration_cap(192) == 768
+
+
+N_192 = 600
+"""Random torques (30 % beyond the attainable set, box + power limit) at 192 pairs."""
+
+
+def test_192_pairs_all_optimal_and_equal_to_an_exact_backend():
+    """Every one of N_192 torques at 192 pairs (the 3U pairs each split in 8) is optimal and
+    agrees with DAQP (else Clarabel): objective within 1e-8 (1 + J), torque error within
+    1e-7 |tau|, power within the limit. With this seed two of the torques end in a cycle of
+    the active set (on the machine this was written on; rounding decides which) and are
+    solved by the fallback, so not every one is the active set's own answer: not asserted."""
+    from radopt.allocation.compare import random_torques, split_pairs_problem
+
+    ref_name = next((m for m in ("daqp", "clarabel") if m in ALL), None)
+    if ref_name is None:
+        pytest.skip("no exact reference backend installed")
+    p = split_pairs_problem(SC, 8)
+    assert p.n == 192
+    alloc, ref = make_allocator(p), make_allocator(p, ref_name)
+    taus = random_torques(p, N_192, seed=1)
+    tol_obj = 1e-8 if ref_name == "daqp" else 1e-7
+    for k, tau in enumerate(taus):
+        r = alloc.solve(tau)
+        assert r.status is Status.OPTIMAL, (k, r.message)
+        assert r.max_violation_rel <= 1e-9, k
+        if k % 3:  # the reference is slow at this size (tens of ms): every third torque
+            continue
+        q = ref.solve(tau)
+        assert abs(r.objective - q.objective) <= tol_obj * (1 + q.objective), k
+        assert abs(r.torque_error_Nm - q.torque_error_Nm) <= 1e-7 * np.linalg.norm(tau), k

@@ -247,15 +247,13 @@ def test_defect7_one_current_limit_default(tmp_path):
     (tmp_path / "s.toml").write_text(SCENARIO_NO_LIMITS)
     (tmp_path / "o.toml").write_text(SLEW_NO_LIMITS)
     sc = load_spacecraft()
-    assert sc.current_max_A == min(p.ted.current_max_A for p in sc.pairs)
+    assert sc.current_max_A == sc.limits.current_max_A == 0.2  # the 3U file's [limits]
     ocp, mpc = load_ocp(tmp_path / "o.toml"), load_scenario(tmp_path / "s.toml")
     assert ocp.limits.current_max_A == mpc.nmpc.current_max_A == sc.current_max_A
     assert InnerLoop(sc, 1.0).i_max == sc.current_max_A
     assert NmpcSettings().current_max_A is None  # none of its own: the spacecraft's
     # a spacecraft-level operating limit reaches both
-    text = DEFAULT_SPACECRAFT.read_text().replace(
-        "power_max_W = 0.05", "power_max_W = 0.05\ncurrent_max_A = 0.3", 1
-    )
+    text = DEFAULT_SPACECRAFT.read_text().replace("current_max_A = 0.2", "current_max_A = 0.3", 1)
     (tmp_path / "sc.toml").write_text(text)
     for name in ("s.toml", "o.toml"):
         f = tmp_path / name
@@ -392,7 +390,9 @@ def test_defect8_osqp_solved_inaccurate_is_reported_inaccurate():
         return r
 
     alloc.solver.solve = recording_solve
-    tau = np.array([2e-6, -1e-6, 5e-7])
+    # near the box (the allocator returns an unconstrained solution strictly inside the
+    # limits without calling the solver): OSQP must iterate
+    tau = np.array([1.8e-5, -9e-6, 4.5e-6])
     seen = set()
     for max_iter in range(1, 80):
         alloc.solver.update_settings(max_iter=max_iter, warm_starting=False)
@@ -448,6 +448,8 @@ def test_defect8_ocp_result_has_typed_fields(tmp_path):
         "solver_status",
         "resim",
         "diagnosis",
+        "starts",  # issue 14: the IPOPT starts of a free slew, and the pre-check's notes
+        "notes",
     ]
     assert d["status"] == "solved"
     assert list(d["resim"]) == [
@@ -457,6 +459,9 @@ def test_defect8_ocp_result_has_typed_fields(tmp_path):
         "margin_to_limits_rel",
         "final_rate_radps",
         "samples",
+        "post_coast_s",  # issue 14: the coast after the final time
+        "post_coast_drift_arcsec",
+        "post_coast_rate_radps",
     ]
     import json
 

@@ -373,7 +373,8 @@ def test_osqp_allocation_cut_short_is_not_optimal(monkeypatch):
     from radopt.allocation import make_allocator, problem_from_spacecraft
 
     prob = problem_from_spacecraft(load_spacecraft(SC_FILE))
-    tau = np.array([4e-6, -3e-6, 2e-6])
+    # |b| = 1.1 in scaled units: above the small-request shortcut, so OSQP itself solves it
+    tau = 1.1 * np.array([4e-6, -3e-6, 2e-6])
     raw: list[str] = []
     solve = osqp.OSQP.solve
 

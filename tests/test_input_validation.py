@@ -144,9 +144,7 @@ def test_shortened_run_keeps_the_part_of_the_window_it_covers(tmp_path):
 
 def test_reversed_knudsen_band_in_scenario_is_an_error(tmp_path):
     """Reviewer: `[limits] knudsen = [10.0, 0.001]` was accepted in scenarios."""
-    f = edited(
-        tmp_path, "hold_srp", "current_max_A = 0.2", "current_max_A = 0.2\nknudsen = [10.0, 0.001]"
-    )
+    f = edited(tmp_path, "hold_srp", "[limits]\n", "[limits]\nknudsen = [10.0, 0.001]\n")
     expect_error(f, "limits.knudsen", "low < high")
 
 
@@ -248,7 +246,7 @@ def test_upper_bounds_and_ceilings(tmp_path, shipped, old, new, parts):
 
 
 def test_current_limit_above_the_ted_rating_is_an_error(tmp_path):
-    f = edited(tmp_path, "hold_srp", "current_max_A = 0.2", "current_max_A = 5.0")
+    f = edited(tmp_path, "hold_srp", "[limits]\n", "[limits]\ncurrent_max_A = 5.0\n")
     expect_error(f, "limits.current_max_A", "rating 2.8 A")
 
 
@@ -484,9 +482,9 @@ def test_clarabel_falls_back_to_a_cold_solve(alloc_problem, monkeypatch):
     from radopt.allocation import make_allocator
 
     a = make_allocator(alloc_problem, "clarabel")
-    tau = np.array([2e-6, -1e-6, 5e-7])
+    tau = np.array([2e-5, -1e-5, 5e-6])  # beyond the small-request shortcut: Clarabel solves
     good = a.solve(tau)
-    assert good.ok
+    assert good.ok and good.iterations > 0
 
     class Failed:
         status, x, iterations = "NumericalError", [0.0] * a.sp.m, 3
@@ -500,5 +498,32 @@ def test_clarabel_falls_back_to_a_cold_solve(alloc_problem, monkeypatch):
 
     a.solver = BrokenWarmSolver()  # the warm solver now fails
     again = a.solve(tau)
-    assert again.status.value == "optimal"
+    assert again.status.value == "optimal" and again.iterations > 0
     np.testing.assert_allclose(again.u_K, good.u_K, atol=1e-6)
+
+
+def test_clarabel_keeps_an_almost_solved_answer(alloc_problem):
+    """An updated solver's "AlmostSolved" (usable, inaccurate) is kept: no rebuild from scratch."""
+    pytest.importorskip("clarabel")
+    from radopt.allocation import make_allocator
+
+    a = make_allocator(alloc_problem, "clarabel")
+    tau = np.array([2e-5, -1e-5, 5e-6])
+    good = a.solve(tau)
+
+    class Almost:
+        status, x, iterations = "AlmostSolved", list(good.u_K[a.sp.free] / a.sp.scale_K), 30
+
+    class AlmostWarmSolver:
+        def update(self, **kw):
+            pass
+
+        def solve(self):
+            return Almost()
+
+    warm = AlmostWarmSolver()
+    a.solver = warm
+    again = a.solve(tau)
+    assert a.solver is warm  # not rebuilt
+    assert again.status.value == "inaccurate" and again.ok and "AlmostSolved" in again.message
+    np.testing.assert_allclose(again.u_K, good.u_K, atol=1e-12)

@@ -136,7 +136,8 @@ def test_cli_mpc_json(tmp_path, capsys):
         assert (tmp_path / f).exists()
 
 
-def test_cli_bench_and_compare(capsys):
+def test_cli_bench_and_compare(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # compare-controllers writes under results/ without --out
     # few steps: the JSON keys and the ordering the benchmark exists to show (docs/mpc.md:
     # IPOPT on the same NLP takes ~20x the RTI step); the first step is left out of medians
     rc = main(["bench", "mpc", "--steps", "3", "--ipopt-steps", "3", "--json"])
@@ -156,7 +157,8 @@ def test_cli_bench_and_compare(capsys):
 
 def test_cli_bad_controller(capsys):
     rc = main(["mpc", str(HOLD), "--controller", "wheels"])
-    assert rc == 2 and "--controller must be one of full, torque, pd" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert rc == 2 and "--controller must be one of full, full-ms, full-ipopt, torque, pd" in err
 
 
 @pytest.mark.slow

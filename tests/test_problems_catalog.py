@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 
 import radopt
+import radopt.campaign
 import radopt.design
 from radopt.cli import main
 from radopt.errors import InputError
@@ -18,6 +19,7 @@ LOADERS = {
     "scenario": radopt.load_scenario,
     "open-loop": radopt.load_open_loop,
     "design": radopt.design.load_design,
+    "campaign": radopt.campaign.load_campaign,
 }
 
 
@@ -121,3 +123,16 @@ def test_cli_commands_take_shipped_names(argv, module, loader, file, monkeypatch
     assert "stop here" in capsys.readouterr().err
     expected = file or f"{argv[1]}.toml"
     assert seen == [PROBLEMS_DIR / expected]
+
+
+def test_copy_of_a_campaign_brings_its_scenario_and_spacecraft(tmp_path):
+    written = copy_problem("campaign_hold", tmp_path)
+    assert [p.relative_to(tmp_path).as_posix() for p in written] == [
+        "campaign_hold.toml",
+        "hold_srp.toml",
+        "spacecraft/cubesat_3u.toml",
+    ]
+    spec = radopt.campaign.load_campaign(tmp_path / "campaign_hold.toml")
+    assert Path(spec.scenario) == (tmp_path / "hold_srp.toml").resolve()  # the copy's own
+    with pytest.raises(InputError, match="use radopt campaign"):
+        resolve_problem(tmp_path / "campaign_hold.toml", kind="scenario")  # as `radopt mpc`

@@ -373,7 +373,9 @@ def test_inner_loop_power_guard_reaches_the_limit(sc, mixed):
     i = InnerLoop(sc, 1.0).command(dT_cmd, dT_meas, Ta, Tb)
     P = true_pair_power(S, R, i, Ta, Tb, T_s)
     assert P <= P_max
-    assert P >= P_max * (1 - 1e-3)  # scaled down to the limit, not to zero
+    # scaled down to the limit, not to zero: within 1 % at the sample (the guard keeps room
+    # for the rise of dT the held current brings over the interval, see InnerLoop)
+    assert P >= P_max * (1 - 1e-2)
     # a common scale: the direction of the command is kept
     k = i / i_free
     assert np.all(k > 0) and np.ptp(k) < 1e-12

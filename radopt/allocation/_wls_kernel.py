@@ -78,6 +78,10 @@ def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol, crash=
 
     With crash, the start is the unconstrained optimum clipped to the bounds (its clipped
     entries form the working set); otherwise the working set ws of the last call.
+    Returns (v, converged, iterations). It gives up before max_iter when the bound released
+    in the last iteration blocks the very next step at zero length: the working set and v
+    are then exactly those before the release, so the iteration would repeat that pair of
+    steps until max_iter (a rounding-level multiplier on a nearly degenerate problem).
     """
     m = A.shape[1]
     v = np.empty(m)
@@ -100,6 +104,7 @@ def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol, crash=
             v[j] = hi[j]
         else:
             v[j] = min(max(0.0, lo[j]), hi[j])
+    released = -1  # the bound released by the last iteration, if it was a release
     for it in range(1, max_iter + 1):
         # residual target with the fixed variables removed: bres = b - A_W v_W
         bres[0], bres[1], bres[2] = b[0], b[1], b[2]
@@ -136,6 +141,9 @@ def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol, crash=
                             alpha = t
                             kblock = j
                 alpha = max(alpha, 0.0)
+                if kblock == released and kblock >= 0 and alpha == 0.0:
+                    return v, False, it  # a two-step cycle (see the docstring)
+                released = -1
                 for j in range(m):
                     if ws[j] == 0:
                         v[j] = min(max(v[j] + alpha * (vF[j] - v[j]), lo[j]), hi[j])
@@ -173,6 +181,7 @@ def wls_box(A, dg, b, pref_lin, lo, hi, ws, max_iter, feas_tol, dual_tol, crash=
         if kw < 0 or worst >= -dual_tol * (1.0 + gmax):
             return v, True, it
         ws[kw] = 0
+        released = kw
     return v, False, max_iter
 
 

@@ -10,12 +10,15 @@ lam = 0 if the box alone is within the power budget).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial import ConvexHull
 
 from radopt.allocation.problem import AllocationProblem
 from radopt.spacecraft.geometry import fibonacci_sphere, max_torque_along
+
+if TYPE_CHECKING:  # scipy.spatial loads on first use (~0.5 s): not on the allocate path
+    from scipy.spatial import ConvexHull
 
 # max_torque_along and fibonacci_sphere live in the spacecraft layer (geometry needs them);
 # they stay importable from here.
@@ -59,7 +62,7 @@ class AttainableSet:
 
     label: str
     points_Nm: np.ndarray
-    hull: ConvexHull
+    hull: ConvexHull  # scipy.spatial.ConvexHull
     volume_Nm3: float
     axis_authority_Nm: np.ndarray
 
@@ -85,6 +88,8 @@ def attainable_set(
     offset = problem.B_Nm_per_K[:, fixed] @ u_fix if fixed.size else np.zeros(3)
     dirs = fibonacci_sphere(n_dirs)
     pts = np.array([B @ support_point(B, umax, c, P, d) for d in dirs]) + offset
+    from scipy.spatial import ConvexHull
+
     try:
         hull = ConvexHull(pts)
         vol = float(hull.volume)

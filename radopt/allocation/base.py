@@ -49,10 +49,16 @@ class Allocator(ABC):
         self.problem = problem
         self.sp: ScaledProblem = scale_problem(problem)
         self._box_bounds = self.sp.bounds(None)
-        self._seen, self._message = SolveStatus.OPTIMAL, ""  # of the solve under way
+        # of the solve under way: worst native status, its text, the method that produced u
+        self._seen, self._message, self._solved_by = SolveStatus.OPTIMAL, "", self.name
         sp = self.sp
-        # unconstrained optimum v = P b (sizes the scale-up of small requests)
-        self._P_free = np.linalg.solve(sp.A.T @ sp.A + np.diag(sp.w2), sp.A.T)
+        self._tau_max = TORQUE_MAX_REL * sp.tau_ref_Nm
+        self._rate_limited = problem.rate_limit_K_per_s is not None
+        self._all_free = sp.fixed.size == 0
+        # unconstrained optimum v = P b (the small-request shortcut of scale_small backends)
+        self._P_free = (
+            np.linalg.solve(sp.A.T @ sp.A + np.diag(sp.w2), sp.A.T) if self.scale_small else None
+        )
         self._setup()
 
     def _setup(self) -> None:  # noqa: B027 - optional hook
@@ -83,55 +89,62 @@ class Allocator(ABC):
         return v, b, status, iters
 
     def solve(self, tau_Nm, u_prev_K=None) -> AllocationResult:
-        """Allocate torque tau_Nm (3,), N m; u_prev_K (n,) for the rate limit."""
+        """Allocate torque tau_Nm (3,), N m; u_prev_K (n,) for the rate limit.
+
+        The result's u_K, status and times are set here; its extras (achieved torque, true
+        power, active sets, ...) are computed from this solve's data on first read.
+        """
         t0 = time.perf_counter()
-        tau = np.asarray(tau_Nm, dtype=float)
+        tau = np.array(tau_Nm, dtype=float)  # an own copy: the result reads it later
         if tau.shape != (3,):
             raise InputError(f"tau_Nm must have shape (3,), got {tau.shape}")
-        if not math.isfinite(tau[0]) or not math.isfinite(tau[1]) or not math.isfinite(tau[2]):
-            raise InputError(f"tau_Nm must be finite, got {tau.tolist()}")
-        t_max = TORQUE_MAX_REL * self.sp.tau_ref_Nm
-        if not float(np.max(np.abs(tau))) <= t_max:
+        t_max = self._tau_max
+        x, y, z = tau.tolist()
+        if not (abs(x) <= t_max and abs(y) <= t_max and abs(z) <= t_max):  # NaN fails too
+            if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+                raise InputError(f"tau_Nm must be finite, got {tau.tolist()}")
             raise InputError(
                 f"tau_Nm {tau.tolist()} is absurd: above {t_max:.3g} N m ({TORQUE_MAX_REL:g} "
                 f"times the largest torque the pairs can make, {self.sp.tau_ref_Nm:.3g} N m)"
             )
+        sp = self.sp
         if u_prev_K is not None:
             u_prev_K = np.asarray(u_prev_K, dtype=float)
-            if u_prev_K.shape != (self.problem.n,) or not np.all(np.isfinite(u_prev_K)):
+            if u_prev_K.shape != (self.problem.n,) or not np.isfinite(u_prev_K).all():
                 raise InputError(f"u_prev_K must be {self.problem.n} finite values")
-        sp = self.sp
-        lo, hi = sp.bounds(u_prev_K) if u_prev_K is not None else self._box_bounds
-        self._seen, self._message = SolveStatus.OPTIMAL, ""
+            lo, hi = sp.bounds(u_prev_K) if self._rate_limited else self._box_bounds
+        else:
+            lo, hi = self._box_bounds
+        self._seen, self._message, self._solved_by = SolveStatus.OPTIMAL, "", self.name
         try:
             v, b, status, iters = self._solve_scaled_up(tau, lo, hi)
         except Exception as exc:  # noqa: BLE001 - a backend failure is a result, not a crash
             v, b, status, iters = np.clip(np.zeros(sp.m), lo, hi), sp.rhs(tau), Status.FAILED, 0
             self._message = f"{self.name}: {type(exc).__name__}: {exc}"
         dt_us = (time.perf_counter() - t0) * 1e6
-        if not np.all(np.isfinite(v)):
+        if not np.isfinite(v).all():
             v, status = np.clip(np.zeros(sp.m), lo, hi), Status.FAILED
             self._message = self._message or f"{self.name}: non-finite solution"
         return self._result(tau, v, b, lo, hi, status, iters, dt_us)
 
     def _solve_scaled_up(self, tau: np.ndarray, lo: np.ndarray, hi: np.ndarray):
-        """_solve_tau, with a tiny request solved at |b| = SMALL_TARGET and scaled back.
+        """_solve_tau, except for a small request whose unconstrained optimum lies well inside.
 
-        With v_pref = 0 and lo < 0 < hi the problem is homogeneous: if v' solves the request
-        k (tau - tau_fixed) with no limit active, v' is the unconstrained optimum, linear in
-        the target, and v'/k (inside the feasible set, which is convex and holds 0) solves the
-        request itself. Otherwise the request is solved as given.
+        With v_pref = 0 and lo < 0 < hi the problem is homogeneous. If the unconstrained
+        optimum vu = P b of a small request (|b| < SMALL_TARGET) stays within SCALE_UP_USE of
+        every bound and of the power budget even scaled up to |b| = SMALL_TARGET, no limit is
+        active: vu is the optimum (the unconstrained minimum of a convex objective, feasible),
+        and it is returned with 0 iterations. A backend with absolute tolerances would return
+        the same vu only after a solve of the request scaled up by that factor (below about
+        1e-12 N m its own answer to the request as given is poor). Otherwise the request is
+        solved as given.
         """
+        if not self.scale_small:
+            return self._solve_tau(tau, lo, hi)
         sp = self.sp
         b = sp.rhs(tau)
         nb = float(np.linalg.norm(b))
-        if (
-            not self.scale_small
-            or not (0.0 < nb < SMALL_TARGET)
-            or np.any(sp.v_pref)
-            or np.any(lo >= 0)
-            or np.any(hi <= 0)
-        ):
+        if not (0.0 < nb < SMALL_TARGET) or np.any(sp.v_pref) or np.any(lo >= 0) or np.any(hi <= 0):
             return self._solve_tau(tau, lo, hi)
         # largest k <= SMALL_TARGET / |b| that keeps the unconstrained optimum k P b well inside
         vu = self._P_free @ b
@@ -144,19 +157,7 @@ class Allocator(ABC):
             k = min(k, float(np.sqrt(SCALE_UP_USE * sp.power_budget / pw)))
         if not k > 1.0:
             return self._solve_tau(tau, lo, hi)
-        v, _, status, iters = self._solve_tau(sp.tau_fixed_Nm + k * (tau - sp.tau_fixed_Nm), lo, hi)
-        margin = 1e-9 * (hi - lo)
-        inside = bool(
-            status is Status.OPTIMAL
-            and np.all(np.isfinite(v))
-            and np.all(v > lo + margin)
-            and np.all(v < hi - margin)
-            and not (sp.c @ (v * v) >= sp.power_budget * (1.0 - 1e-9))
-        )
-        if inside:
-            return v / k, b, status, iters
-        self._seen, self._message = SolveStatus.OPTIMAL, ""
-        return self._solve_tau(tau, lo, hi)
+        return vu, b, Status.OPTIMAL, 0
 
     def solve_batch(self, taus_Nm) -> list[AllocationResult]:
         """Allocate many torques (k, 3), each from scratch except for warm starts."""
@@ -166,7 +167,36 @@ class Allocator(ABC):
         return [self.solve(t) for t in taus]
 
     def _result(self, tau, v, b, lo, hi, status, iters, dt_us) -> AllocationResult:
-        sp, p = self.sp, self.problem
+        sp = self.sp
+        u = v * sp.scale_K if self._all_free else sp.u_from_v(v)  # = sp.u_from_v(v)
+        return AllocationResult.deferred(
+            _SolveData(sp, tau, v, b, lo, hi),
+            self.name,
+            status,
+            u,
+            tau,
+            int(iters),
+            dt_us,
+            self._message,
+            self._solved_by,
+        )
+
+
+class _SolveData:
+    """One solve's data, from which its result computes the extras on first read."""
+
+    __slots__ = ("b", "hi", "lo", "sp", "tau", "v")
+
+    def __init__(self, sp: ScaledProblem, tau, v, b, lo, hi) -> None:
+        self.sp, self.tau, self.v, self.b, self.lo, self.hi = sp, tau, v, b, lo, hi
+
+    def power_W(self) -> float:
+        """True steady-state power (the problem's model, else the quadratic bound), W."""
+        return self.sp.problem.power_W(self.sp.u_from_v(self.v))
+
+    def extras(self) -> dict:
+        """The result's EXTRAS fields (radopt.allocation.result), by name."""
+        sp, p, v, lo, hi, tau = self.sp, self.sp.problem, self.v, self.lo, self.hi, self.tau
         u = sp.u_from_v(v)
         achieved = p.B_Nm_per_K @ u
         viol_box = float(np.max(np.maximum(0.0, np.maximum(lo - v, v - hi)), initial=0.0))
@@ -174,22 +204,13 @@ class Allocator(ABC):
         viol_pow = max(0.0, pw_scaled - sp.power_budget) if p.has_power_limit else 0.0
         err = np.linalg.norm(achieved - tau)
         tnorm = np.linalg.norm(tau)
-        attainable = bool(err <= ATTAINABLE_REL_TOL * tnorm or tnorm == 0)
-        return AllocationResult(
-            method=self.name,
-            status=status,
-            u_K=u,
-            torque_cmd_Nm=tau,
-            torque_Nm=achieved,
-            objective=sp.objective(v, b),
-            power_W=p.power_W(u),
-            power_bound_W=p.power_bound_W(u),
-            active_lower=tuple(int(i) for i in sp.free[v <= lo + ACTIVE_TOL]),
-            active_upper=tuple(int(i) for i in sp.free[v >= hi - ACTIVE_TOL]),
-            power_active=bool(p.has_power_limit and pw_scaled >= sp.power_budget * (1 - 1e-6)),
-            iterations=int(iters),
-            solve_time_us=dt_us,
-            attainable=attainable,
-            max_violation_rel=max(viol_box, viol_pow),
-            message=self._message,
-        )
+        return {
+            "torque_Nm": achieved,
+            "objective": sp.objective(v, self.b),
+            "power_bound_W": p.power_bound_W(u),
+            "active_lower": tuple(int(i) for i in sp.free[v <= lo + ACTIVE_TOL]),
+            "active_upper": tuple(int(i) for i in sp.free[v >= hi - ACTIVE_TOL]),
+            "power_active": bool(p.has_power_limit and pw_scaled >= sp.power_budget * (1 - 1e-6)),
+            "attainable": bool(err <= ATTAINABLE_REL_TOL * tnorm or tnorm == 0),
+            "max_violation_rel": max(viol_box, viol_pow),
+        }

@@ -80,6 +80,41 @@ def random_torques(
     return d * (dist * scale)[:, None]
 
 
+def split_pairs_problem(sc, k: int) -> AllocationProblem:
+    """The allocation problem of spacecraft sc with every pair split into k side-by-side pairs.
+
+    A scale test for the allocators (24 k pairs on the default 3U): pair i becomes k pairs of
+    vanes 1/k as long, centred along the face's in-plane axis across the force direction
+    (normal x u_i) over the vane's length, each with 1/k of the pair's force and quadratic
+    power coefficient (both taken as proportional to the vane length), the same dT limit, the
+    same total power limit. Power is reported as the quadratic bound (no true steady model).
+    """
+    from radopt.spacecraft.geometry import force_per_kelvin_N_per_K
+    from radopt.spacecraft.thermal import power_coefficients_W_per_K2
+
+    if int(k) != k or k < 1:
+        raise InputError(f"k must be an integer >= 1, got {k!r}")
+    k = int(k)
+    r, u = sc.positions_m(), sc.directions()
+    f, c = force_per_kelvin_N_per_K(sc), power_coefficients_W_per_K2(sc)
+    cols, coeff = [], []
+    for i, pair in enumerate(sc.pairs):
+        normal = np.zeros(3)
+        normal["xyz".index(pair.face[1])] = 1.0 if pair.face[0] == "+" else -1.0
+        e = np.cross(normal, u[i])
+        e /= np.linalg.norm(e)
+        for j in range(k):
+            off = ((j + 0.5) / k - 0.5) * pair.vane.length_m
+            cols.append(np.cross(r[i] + off * e, u[i]) * f[i] / k)
+            coeff.append(c[i] / k)
+    return AllocationProblem(
+        B_Nm_per_K=np.array(cols).T,
+        dT_max_K=np.full(len(cols), sc.limits.dT_max_K),
+        power_coeff_W_per_K2=np.array(coeff),
+        power_max_W=sc.limits.power_max_W,
+    )
+
+
 def check_methods(names: list[str]) -> None:
     """Raise InputError (starting "methods: ") unless names are installed, distinct methods
     that include an exact one (the reference the errors are measured against)."""

@@ -28,7 +28,9 @@ def _importable(module: str) -> bool:
     return True
 
 
-def _build() -> dict[str, Factory]:
+def _build_native() -> dict[str, Factory]:
+    """The methods that need no modelling layer (cvxpy is heavy to import: ~3 s with the
+    scipy.stats it pulls in, so it loads only when a cvxpy method or the full list is asked)."""
     reg: dict[str, Factory] = {
         "active-set": ActiveSetAllocator,
         "pinv-clip": PinvClipAllocator,
@@ -47,6 +49,11 @@ def _build() -> dict[str, Factory]:
         from radopt.allocation.daqp_backend import DaqpAllocator
 
         reg["daqp"] = DaqpAllocator
+    return reg
+
+
+def _build() -> dict[str, Factory]:
+    reg = dict(_native())
     from radopt.allocation.cvxpy_backend import CvxpyAllocator, cvxpy_solver_names
 
     for s in cvxpy_solver_names():
@@ -55,6 +62,14 @@ def _build() -> dict[str, Factory]:
 
 
 _REGISTRY: dict[str, Factory] | None = None
+_NATIVE: dict[str, Factory] | None = None
+
+
+def _native() -> dict[str, Factory]:
+    global _NATIVE
+    if _NATIVE is None:
+        _NATIVE = _build_native()
+    return _NATIVE
 
 
 def available_methods() -> list[str]:
@@ -73,6 +88,8 @@ def exact_methods() -> list[str]:
 
 def make_allocator(problem: AllocationProblem, method: str = DEFAULT_METHOD) -> Allocator:
     """Set up allocator `method` for `problem` (once; then call .solve many times)."""
+    if _REGISTRY is None and method in _native():  # no cvxpy import for the native methods
+        return _native()[method](problem)
     names = available_methods()
     if method not in names:
         raise InputError(f"unknown allocation method {method!r}; installed: {', '.join(names)}")

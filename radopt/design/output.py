@@ -27,6 +27,7 @@ from radopt.design.teds import CATALOGUE
 from radopt.jsonio import write_json
 from radopt.physics.gas import get_gas
 from radopt.problems import PROBLEMS_DIR
+from radopt.provenance import provenance
 
 PAPER_POINT = {
     "gas": "He/paper",
@@ -340,6 +341,7 @@ def write_outputs(result: SearchResult, out_dir: str | Path, *, check: bool = Tr
     }
     d["figures"] = [str(save_figure(f, out / name)) for name, f in figs.items()]
     d["out_dir"] = str(out)
+    d["provenance"] = provenance([pr.source, pr.spacecraft.source], None)
     d = _plain(d)
     write_json(out / "design.json", d)
     return d

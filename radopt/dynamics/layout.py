@@ -25,6 +25,11 @@ from radopt.errors import InputError
 _CASADI = (ca.SX, ca.MX, ca.DM)
 
 
+def pair_tag(i: int, n_pairs: int) -> str:
+    """Zero-padded pair index for column names (at least two digits: 03 of 24)."""
+    return f"{i:0{max(2, len(str(max(n_pairs - 1, 0))))}d}"
+
+
 def _take(x: Any, sl: slice) -> Any:
     if isinstance(x, _CASADI):
         return x[sl]
@@ -113,6 +118,16 @@ class StateLayout:
         """Pair temperature differences T_a - T_b of x, K."""
         return self.T_a_K(x) - self.T_b_K(x)
 
+    def column_names(self) -> list[str]:
+        """Names with units of the state's entries, for CSV headers: q_w, q_x, q_y, q_z (unit
+        quaternion, dimensionless), w_x_radps, ..., Ta_00_K, ..., Tb_00_K, ..."""
+        cols = ["q_w", "q_x", "q_y", "q_z", "w_x_radps", "w_y_radps", "w_z_radps"]
+        if self.thermal:
+            n = self.n_pairs
+            cols += [f"Ta_{pair_tag(i, n)}_K" for i in range(n)]
+            cols += [f"Tb_{pair_tag(i, n)}_K" for i in range(n)]
+        return cols
+
     # -- writing (NumPy) -----------------------------------------------------------------------
     def pack(self, q: Any, w_radps: Any, T_a_K: Any = None, T_b_K: Any = None) -> Any:
         """State vector from its parts (CasADi if any part is symbolic, else NumPy).
@@ -187,3 +202,15 @@ class ControlLayout:
             n = self.n_pairs
             return _take(u, slice(0, n)), _take(u, slice(n, 2 * n))
         raise InputError("the ideal actuator's controls are torques, not TED currents")
+
+    def column_names(self) -> list[str]:
+        """Names with units of the controls, for CSV headers: I_00_A, ... (pair current, A:
+        I_a = +i, I_b = -i), Ia_00_A, ..., Ib_00_A, ... (one per TED) or tau_x_Nm, ..."""
+        n = self.n_pairs
+        if self.kind == "pair":
+            return [f"I_{pair_tag(i, n)}_A" for i in range(n)]
+        if self.kind == "ted":
+            return [f"Ia_{pair_tag(i, n)}_A" for i in range(n)] + [
+                f"Ib_{pair_tag(i, n)}_A" for i in range(n)
+            ]
+        return ["tau_x_Nm", "tau_y_Nm", "tau_z_Nm"]

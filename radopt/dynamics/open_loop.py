@@ -17,6 +17,7 @@ from radopt.dynamics.plant import Plant, Trajectory
 from radopt.dynamics.quaternion import attitude_error_angle_rad
 from radopt.errors import InputError, PlantError
 from radopt.jsonio import write_json
+from radopt.provenance import provenance
 from radopt.scenario import (
     Disturbances,
     open_problem,
@@ -104,6 +105,7 @@ class OpenLoopProblem:
     dt_s: float
     commands: np.ndarray  # (k, nu)
     x0: np.ndarray
+    source: str = ""  # the problem file (provenance)
 
 
 def _command_limits(model: AttitudeModel) -> tuple[np.ndarray, str]:
@@ -249,7 +251,9 @@ def load_open_loop(path: str | Path) -> OpenLoopProblem:
     x0 = model.initial_state(*read_initial(root))
     plant_params = read_mismatch(root, model.nominal_params())
     U = _schedule(root, model, k, dt, path.parent)
-    return OpenLoopProblem(pr.string("name", path.stem), model, plant_params, dist, dt, U, x0)
+    return OpenLoopProblem(
+        pr.string("name", path.stem), model, plant_params, dist, dt, U, x0, source=str(path)
+    )
 
 
 def run_open_loop(
@@ -305,35 +309,33 @@ def run_open_loop(
         from radopt.dynamics.plots import plot_trajectory
 
         summary["figures"] = [str(p) for p in plot_trajectory(traj, prob.model, out)]
+        summary["provenance"] = provenance([prob.source, prob.model.sc.source], None)
         write_json(out / "summary.json", summary)
     return summary, traj
 
 
 def write_trajectory_csv(traj: Trajectory, model: AttitudeModel, path: Path) -> Path:
-    """CSV with t, q, w and (thermal) dT per pair and total power, one row per sample."""
+    """CSV with t, q, w, actuator torque and (thermal) dT per pair and total power, one row per
+    sample. Units in the column names (t_s, q_w (dimensionless), w_x_radps, tau_x_Nm,
+    dT_03_K, power_W); the quaternion with 12 significant digits (1e-12 is 2e-7 arcsec), the
+    rest with 9."""
+    from radopt.dynamics.layout import pair_tag
+
     y = traj.outputs
-    cols = [
-        "t_s",
-        "q0",
-        "q1",
-        "q2",
-        "q3",
-        "wx_radps",
-        "wy_radps",
-        "wz_radps",
-        "tau_x_Nm",
-        "tau_y_Nm",
-        "tau_z_Nm",
-    ]
+    attitude = [c for c in model.layout.column_names() if c.startswith(("q_", "w_"))]
+    cols = ["t_s", *attitude, "tau_x_Nm", "tau_y_Nm", "tau_z_Nm"]
     thermal = model.actuator == "thermal"
     if thermal:
-        cols += [f"dT{i}_K" for i in range(model.n_pairs)] + ["power_W"]
+        n = model.n_pairs
+        cols += [f"dT_{pair_tag(i, n)}_K" for i in range(n)] + ["power_W"]
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
         for k in range(len(traj.t_s)):
-            row = [traj.t_s[k], *traj.x[k, model.layout.attitude_rate], *y["torque_Nm"][k]]
+            row = [f"{traj.t_s[k]:.9g}"]
+            row += [f"{v:.12g}" for v in traj.x[k, model.layout.q]]
+            vals = [*traj.x[k, model.layout.w], *y["torque_Nm"][k]]
             if thermal:
-                row += [*y["dT_K"][k], y["power_W"][k, 0]]
-            w.writerow([f"{v:.10g}" for v in row])
+                vals += [*y["dT_K"][k], y["power_W"][k, 0]]
+            w.writerow(row + [f"{v:.9g}" for v in vals])
     return path

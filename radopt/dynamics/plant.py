@@ -20,7 +20,7 @@ from radopt.dynamics.params import ModelParams
 from radopt.errors import InputError, PlantError
 from radopt.signals import InterruptGuard
 
-# Adams (non-stiff: thermal time constants ~60 s against 1 s steps) beat BDF here by ~20 %
+# Adams (non-stiff: thermal time constants 29-162 s against 1 s steps) beat BDF here by ~20 %
 # at tighter tolerances; abstol suits rates of 1e-6 rad/s and reltol temperatures of 300 K.
 DEFAULT_TOLERANCES = {"abstol": 1e-14, "reltol": 1e-12, "linear_multistep_method": "adams"}
 
@@ -207,8 +207,12 @@ class Plant:
             log_path.parent.mkdir(parents=True, exist_ok=True)
             fh = open(log_path, "w", newline="")  # noqa: SIM115 - kept open for streaming
             writer = csv.writer(fh)
-            writer.writerow(
-                ["t_s"] + [f"x{i}" for i in range(x.size)] + [f"u{i}" for i in range(self.model.nu)]
+            writer.writerow(  # units in the names: t_s, q_w, w_x_radps, Ta_03_K, I_03_A, ...
+                [
+                    "t_s",
+                    *self.model.layout.column_names(),
+                    *self.model.control_layout.column_names(),
+                ]
             )
         it = range(k)
         if progress:

@@ -1,37 +1,265 @@
-"""Step-time comparison of the controllers on the hold scenario's NLP, in one run."""
+"""Step-time comparison of the controllers on the hold scenario's NLP, in one run.
+
+`bench_mpc` gives the median steps of the full NMPC (dense RTI), the structured NMPC
+("full-ms"), IPOPT on the same NLP and the torque-level MPC; `horizon_sweep` the step median,
+set-up time and memory of the dense and the structured NMPC against the horizon N;
+`peers` what else was (or could not be) run side by side.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import gc
+import importlib.util
+import os
+import time
 
 import numpy as np
 
 from radopt.mpc.runner import run_closed_loop
 from radopt.mpc.scenario import MpcScenario
 
+SWEEP_HORIZONS = (10, 20, 40, 80)
+DENSE_MAX_HORIZON = 40
+"""The dense NMPC's set-up and memory grow as N^2 (N = 80 needs ~10 GB): the sweep skips it
+above this horizon unless told otherwise."""
+
+
+def _short(sc: MpcScenario, steps: int) -> MpcScenario:
+    return dataclasses.replace(sc, duration_s=steps * sc.dt_s, hold_window_s=(0.0, steps * sc.dt_s))
+
+
+def _median_ms(r) -> float:
+    t = r.solve_ms[1:]
+    t = t[np.isfinite(t)]
+    return float(np.median(t)) if t.size else float("nan")
+
+
+def _rss_MB() -> float | None:
+    """Resident memory of this process now (Linux /proc), MB; None elsewhere."""
+    try:
+        with open("/proc/self/statm") as fh:
+            pages = int(fh.read().split()[1])
+        return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _peak_rss_MB() -> float | None:
+    """Peak resident memory of this process so far, MB (None where unknown)."""
+    try:
+        import resource
+
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3  # KB on Linux
+    except (ImportError, OSError):  # pragma: no cover
+        return None
+
+
+def machine_load() -> dict:
+    """Load averages (1, 5, 15 min) and the CPU count: the conditions of a measurement."""
+    try:
+        la = os.getloadavg()
+    except OSError:  # pragma: no cover - not on Linux/macOS
+        la = (float("nan"),) * 3
+    return {"load_1min": la[0], "load_5min": la[1], "load_15min": la[2], "cpus": os.cpu_count()}
+
+
+def _build(sc: MpcScenario, kind: str, horizon: int, **kw):
+    from radopt.mpc.nmpc import FullNMPC
+    from radopt.mpc.nmpc_structured import StructuredNMPC
+
+    nm = dataclasses.replace(sc.nmpc, horizon=horizon)
+    m, p, dt = sc.model, sc.controller_params, sc.dt_s
+    if kind == "dense":
+        return FullNMPC(m, p, nm, control_dt_s=dt)
+    return StructuredNMPC(m, p, nm, control_dt_s=dt, **kw)
+
+
+def time_controller(sc: MpcScenario, kind: str, horizon: int, steps: int, **kw) -> dict:
+    """Set-up (s), memory added by the set-up (MB) and closed-loop step median (ms)."""
+    gc.collect()
+    rss0 = _rss_MB()
+    t0 = time.perf_counter()
+    ctrl = _build(sc, kind, horizon, **kw)
+    setup_s = time.perf_counter() - t0
+    rss1 = _rss_MB()
+    r = run_closed_loop(_short(sc, steps), ctrl, progress=False)
+    out = {
+        "horizon": horizon,
+        "step_median_ms": _median_ms(r),
+        "setup_s": setup_s,
+        # resident memory the set-up left, and the process's peak so far (the sweep runs the
+        # structured NMPC first at each horizon, so a jump in the peak is the dense one's)
+        "memory_MB": None if rss0 is None or rss1 is None else max(rss1 - rss0, 0.0),
+        "peak_rss_MB": _peak_rss_MB(),
+        "steps": int(len(r.solve_ms) - 1),
+        "fallbacks": r.summary["fallbacks"],
+        "pointing_rms_arcsec": r.summary["pointing_rms_arcsec"],
+    }
+    del ctrl, r
+    gc.collect()
+    return out
+
+
+def horizon_sweep(
+    sc: MpcScenario,
+    horizons=SWEEP_HORIZONS,
+    steps: int = 10,
+    dense_max_horizon: int = DENSE_MAX_HORIZON,
+    progress: bool = False,
+) -> dict:
+    """Step median, set-up and memory of the dense and structured NMPC at each horizon.
+
+    Each point flies `steps` control intervals of the scenario closed loop (the first step
+    left out of the median). The dense NMPC is skipped above dense_max_horizon (null).
+    """
+    out: dict = {"horizons": list(horizons), "steps": steps, "dense": [], "structured": []}
+    for n in horizons:
+        for kind in ("structured", "dense"):
+            if kind == "dense" and n > dense_max_horizon:
+                out[kind].append({"horizon": n, "skipped": True})
+                continue
+            if progress:
+                print(f"  horizon {n}: {kind} ...", flush=True)
+            out[kind].append(time_controller(sc, kind, n, steps))
+    for kind in ("dense", "structured"):
+        pts = [d for d in out[kind] if not d.get("skipped")]
+        if len(pts) >= 2:
+            n = np.log([d["horizon"] for d in pts])
+            t = np.log([d["step_median_ms"] for d in pts])
+            out[f"{kind}_exponent"] = float(np.polyfit(n, t, 1)[0])
+        base = next((d for d in pts if d["horizon"] == 10), None)
+        n40 = next((d for d in pts if d["horizon"] == 40), None)
+        if base and n40:
+            out[f"{kind}_n40_over_n10"] = n40["step_median_ms"] / base["step_median_ms"]
+    return out
+
+
+ACADOS_RESULTS = "results/bench_acados.json"
+
+
+def acados_peer(path: str = ACADOS_RESULTS) -> dict:
+    """acados RTI as measured by benchmarks/bench_acados.py (its own venv: the acados wheel
+    vendors another CasADi), or why there is no measurement."""
+    import json
+    from pathlib import Path
+
+    have = any(importlib.util.find_spec(m) is not None for m in ("acados_template", "acados"))
+    note = (
+        "acados RTI (partial condensing + HPIPM, full condensing + qpOASES) on the same NLP: "
+        "benchmarks/bench_acados.py, run with a separate venv holding comma-deps-acados"
+    )
+    try:
+        res = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return {"status": "installed, not measured" if have else "not installed", "note": note}
+    if isinstance(res, dict) and res.get("status") != "ok":
+        res = res.get("last_measurement") or {}
+    if not isinstance(res, dict) or res.get("status") != "ok":
+        return {"status": "not installed", "note": note, "source": path}
+    keys = ("median_ms", "p95_ms", "acados_time_tot_median_ms", "pointing_rms_arcsec")
+    return {
+        "status": "measured in another process (not this run)",
+        "note": note,
+        "source": path,
+        "date_utc": res.get("date_utc"),
+        "machine": res.get("machine_before"),
+        "controllers": {
+            k: {f: d.get(f) for f in keys} for k, d in res.get("controllers", {}).items()
+        },
+    }
+
+
+def peers(sc: MpcScenario, steps: int, horizon: int | None = None) -> dict:
+    """Other NMPC engines side by side (same model, horizon, scenario) or why not."""
+    out: dict = {}
+    h = horizon or sc.nmpc.horizon
+    import casadi as ca
+
+    if ca.has_conic("hpipm"):
+        d = time_controller(sc, "structured", h, steps, qp="hpipm")
+        out["full_ms_hpipm"] = {"status": "ok", **d}
+    else:
+        out["full_ms_hpipm"] = {"status": "not available in this casadi build"}
+    out["acados"] = acados_peer()
+    out["casadi_sqpmethod_rti"] = {"status": "not run", "note": "not added to the benchmark yet"}
+    return out
+
 
 def bench_mpc(
-    sc: MpcScenario, steps: int = 40, ipopt_steps: int = 15, progress: bool = False
+    sc: MpcScenario,
+    steps: int = 40,
+    ipopt_steps: int = 15,
+    progress: bool = False,
+    sweep: bool = False,
+    sweep_horizons=SWEEP_HORIZONS,
+    sweep_steps: int = 10,
+    dense_max_horizon: int = DENSE_MAX_HORIZON,
+    with_peers: bool = False,
 ) -> dict:
-    """Median step times (ms) of full NMPC (RTI), IPOPT on the same NLP, torque MPC + allocator.
+    """Median step times (ms) of full NMPC (RTI), the structured NMPC, IPOPT on the same NLP,
+    torque MPC + allocator; with sweep, the horizon sweep; with with_peers, the peers.
 
     Each controller flies the first `steps` seconds of the scenario closed loop (IPOPT fewer,
     it is slow); the first step (set-up, JIT) is left out of the medians.
     """
-    out = {}
+    out: dict = {"machine": machine_load()}
     runs = {
         "full_nmpc": ("full", steps),
+        "full_ms": ("full-ms", steps),
         "ipopt": ("full-ipopt", ipopt_steps),
         "torque_mpc": ("torque", steps),
         "pd": ("pd", steps),
     }
+    setup: dict = {}
     for key, (ctrl, k) in runs.items():
-        short = dataclasses.replace(sc, duration_s=k * sc.dt_s, hold_window_s=(0.0, k * sc.dt_s))
-        r = run_closed_loop(short, ctrl, progress=progress)
-        t = r.solve_ms[1:]
-        out[f"{key}_median_ms"] = float(np.median(t[np.isfinite(t)]))
-        out[f"{key}_steps"] = int(len(t))
+        t0 = time.perf_counter()
+        r = run_closed_loop(_short(sc, k), ctrl, progress=progress)
+        wall = time.perf_counter() - t0
+        out[f"{key}_median_ms"] = _median_ms(r)
+        out[f"{key}_steps"] = int(len(r.solve_ms) - 1)
         out[f"{key}_fallbacks"] = r.summary["fallbacks"]
+        # set-up: the run's wall time less its steps (plant and logging included: an upper bound)
+        setup[key] = max(wall - float(np.nansum(r.solve_ms)) / 1e3, 0.0)
+    out["setup_s"] = setup
     out["ipopt_over_full_nmpc"] = out["ipopt_median_ms"] / out["full_nmpc_median_ms"]
     out["full_nmpc_over_torque_mpc"] = out["full_nmpc_median_ms"] / out["torque_mpc_median_ms"]
+    out["full_nmpc_over_full_ms"] = out["full_nmpc_median_ms"] / out["full_ms_median_ms"]
+    out["ipopt_over_full_ms"] = out["ipopt_median_ms"] / out["full_ms_median_ms"]
+    if sweep:
+        out["horizon_sweep"] = horizon_sweep(
+            sc, sweep_horizons, sweep_steps, dense_max_horizon, progress=progress
+        )
+    if with_peers:
+        out["peers"] = peers(sc, steps)
+    out["machine_after"] = machine_load()
     return out
+
+
+def plot_horizon_sweep(sweep: dict, path) -> None:
+    """Step median against the horizon, dense and structured, log-log, with N and N^3 guides."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.0, 4.2))
+    ax = fig.add_subplot(1, 1, 1)
+    for kind, label, mk in (("dense", "full (dense)", "o-"), ("structured", "full-ms", "s-")):
+        pts = [d for d in sweep[kind] if not d.get("skipped")]
+        if pts:
+            ax.plot(
+                [d["horizon"] for d in pts], [d["step_median_ms"] for d in pts], mk, label=label
+            )
+    pts = [d for d in sweep["structured"] if not d.get("skipped")]
+    if pts:
+        n0, t0 = pts[0]["horizon"], pts[0]["step_median_ms"]
+        ns = np.array(sweep["horizons"], dtype=float)
+        ax.plot(ns, t0 * ns / n0, ":", color="0.5", label="~N")
+    ax.axhline(1000.0, color="0.7", lw=0.8)
+    ax.text(10, 1050, "1 s interval", color="0.5", fontsize=8)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("horizon N (intervals)")
+    ax.set_ylabel("median step (ms)")
+    ax.set_title("full NMPC step against the horizon")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)

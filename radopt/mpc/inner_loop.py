@@ -3,6 +3,12 @@
 Per pair: i = k_ff dT_cmd + K_p (dT_cmd - dT) + K_i sum(dT_cmd - dT) dt, with k_ff the
 steady-state current per kelvin and K_p set for a closed-loop time constant tau_c from the
 pair's thermal gain b = d(dT_dot)/di = 2 S T_s / C (both vanes, opposite currents).
+
+Power guard (a hard limit over the whole interval, not only at the sample): a pair driven by
+the antisymmetric command i draws ``S i dT + 2 R i^2``; dT moves while the current is held, so
+the guard bounds ``sign(i) dT`` over the interval by the measured value plus the measurement
+uncertainty plus what the current can add in one interval (``b_hi |i| dt``, losses only pull
+dT back) and scales every current by one factor until that bound of the total is <= P_max.
 """
 
 from __future__ import annotations
@@ -18,6 +24,12 @@ from radopt.physics.vane_thermal import (
 from radopt.spacecraft.model import Spacecraft
 from radopt.spacecraft.thermal import spacecraft_thermal, steady_pair_current_A
 
+GAIN_MARGIN = 1.1
+"""Safety factor on the thermal gain b in the guard's bound (vane temperatures above T_s)."""
+LOSS_RATE_HI_PER_S = 0.1
+"""Upper bound on the rate (1/s) at which the passive losses pull a reversed dT back to zero
+(the pairs' dT time constants are 29-46 s; this allows 10 s)."""
+
 
 class InnerLoop:
     """PI + feedforward dT tracking for all pairs (currents in A)."""
@@ -29,6 +41,11 @@ class InnerLoop:
         tau_c_s: float = 3.0,
         current_max_A: float | None = None,  # A; None: the spacecraft's (sc.current_max_A)
         ki_fraction: float = 0.05,
+        *,
+        power_max_W: float | None = None,  # W; None: the spacecraft's (sc.limits.power_max_W)
+        dT_uncertainty_K: float = 0.0,  # bound on |measured - true| dT the guard allows for
+        horizon_s: float | None = None,  # how long a command may hold (default dt_s)
+        measurement_age_s: float = 0.0,  # how old the measured temperatures may be
     ) -> None:
         ths = spacecraft_thermal(sc)
         T = sc.sink_temperature_K
@@ -37,13 +54,41 @@ class InnerLoop:
         C = np.array([th.heat_capacity_J_per_K for th in ths])
         # both vanes move, in opposite directions: d(dT_dot)/di = 2 (dQ/dI) / C
         b = 2.0 * ted_heat_gain_W_per_A(self.teds, T, T) / C
+        self.b = b
         self.kp = 1.0 / (b * max(tau_c_s, dt_s))
         self.ki = ki_fraction * self.kp / dt_s
         self.dt = dt_s
         self.i_max = sc.current_max_A if current_max_A is None else float(current_max_A)
         self.integ = np.zeros(sc.n_pairs)
         self.T_s = T
-        self.power_max_W = sc.limits.power_max_W
+        self.power_max_W = sc.limits.power_max_W if power_max_W is None else float(power_max_W)
+        # a measurement measurement_age_s old may lag the truth by what i_max adds meanwhile
+        self.dT_uncertainty_K = float(dT_uncertainty_K) + float(measurement_age_s) * float(
+            np.max(GAIN_MARGIN * b * self.i_max)
+        )
+        self.horizon_s = dt_s if horizon_s is None else float(horizon_s)
+        # dP/d(dT) per ampere of a pair: the Seebeck term of pair_command_power_coefficients
+        self._seebeck = np.asarray(
+            pair_command_power_coefficients(self.teds, 1.0, 0.0, 0.0)[0], dtype=float
+        )
+        self.last_scale = 1.0
+
+    def power_bound_coefficients(
+        self, i_A: np.ndarray, Ta_K: np.ndarray, Tb_K: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(lin, quad) with ``sum(lin i + quad i^2)`` an upper bound, for the currents s*i
+        (0 <= s <= 1) held over the interval, on the true total power at any instant of it."""
+        i = np.asarray(i_A, dtype=float)
+        lin, quad = pair_command_power_coefficients(self.teds, Ta_K, Tb_K, self.T_s)
+        lin, quad = np.asarray(lin, dtype=float), np.asarray(quad, dtype=float)
+        sgn = np.sign(i)
+        y0 = sgn * (np.asarray(Ta_K, dtype=float) - np.asarray(Tb_K, dtype=float))
+        h = self.horizon_s
+        # sign(i) dT stays below y0 + e + h (b_hi |i| + lambda_hi max(0, -y0))
+        extra = self.dT_uncertainty_K + h * LOSS_RATE_HI_PER_S * np.maximum(0.0, -y0)
+        lin_b = lin + sgn * self._seebeck * extra
+        quad_b = quad + self._seebeck * h * GAIN_MARGIN * self.b
+        return lin_b, quad_b
 
     def command(
         self,
@@ -52,18 +97,21 @@ class InnerLoop:
         Ta_K: np.ndarray | None = None,
         Tb_K: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Pair currents for the next interval, scaled down if they would draw more than P_max.
+        """Pair currents for the next interval, scaled down if they could draw more than P_max.
 
         The power guard uses the pair power of radopt.physics.vane_thermal (both TEDs,
-        I_a = i, I_b = -i) at the measured vane temperatures.
+        I_a = i, I_b = -i) at the measured vane temperatures, bounded over the interval (see
+        the module docstring); ``last_scale`` is the factor it applied (1: inactive).
         """
         e = dT_cmd_K - dT_meas_K
         i = self.k_ff * dT_cmd_K + self.kp * e + self.ki * (self.integ + e * self.dt)
         i = np.clip(i, -self.i_max, self.i_max)
+        self.last_scale = 1.0
         if Ta_K is not None:
-            lin, quad = pair_command_power_coefficients(self.teds, Ta_K, Tb_K, self.T_s)
+            lin, quad = self.power_bound_coefficients(i, Ta_K, Tb_K)
             s = power_limit_scale(lin, quad, i, self.power_max_W)
             if s < 1.0:
-                return i * s * (1 - 1e-6)  # saturated: no integration (anti-windup)
+                self.last_scale = s * (1 - 1e-6)
+                return i * self.last_scale  # saturated: no integration (anti-windup)
         self.integ += e * self.dt
         return i

@@ -86,6 +86,64 @@ def _param_offset(name: str) -> int:
     raise KeyError(name)
 
 
+def stage_terms(m: AttitudeModel, s: NmpcSettings, Phi, x, v, v_prev, pv, qrc, wr, wq):
+    """One interval of the NLP (shared by FullNMPC and the structured NMPC).
+
+    From the state x at the interval's start, the scaled command v held over it and the one
+    before (v_prev): (x at the end, residuals, constraints, their lower and upper bounds);
+    residuals and constraints are lists of CasADi expressions, the bounds lists of floats.
+    """
+    lay, n = m.layout, m.n_pairs
+    names = m.output_names
+    i_pow, i_kn = names.index("power_W"), names.index("knudsen")
+    thermal_kn = any(not p.gas.is_hard_sphere for p in m.sc.pairs)
+    mg = 1.0 - s.margin
+    uk = v * s.current_scale_A
+    res, g, lbg, ubg = [], [], [], []
+    y0 = m.outputs(x, uk, pv)
+    x, _ = Phi(x, uk, pv, s.dt_s)
+    y1 = m.outputs(x, uk, pv)
+    qe = quat_multiply(qrc, lay.quaternion(x))
+    res.append(wq * s.w_attitude * qe[1:4] / s.theta_scale_rad)
+    # rate error; in rate mode the axes across the spin count w_transverse times more,
+    # since their integral is the wander of the spin axis in inertial space
+    de = (lay.rate_radps(x) - wr) / s.rate_scale_radps
+    e_sp = wr / ca.sqrt(ca.dot(wr, wr) + 1e-30)  # smooth at wr = 0 (no NaN gradient)
+    de_par = ca.dot(e_sp, de) * e_sp
+    k_tr = 1 + (1 - wq) * (s.w_transverse - 1)
+    res.append(s.w_rate * (de_par + k_tr * (de - de_par)))
+    # attitude mode: soft cap on the rate, so a short horizon never outruns the
+    # thermal lag (hinge, piecewise linear: fine for Gauss-Newton)
+    over = ca.fmax(ca.fabs(lay.rate_radps(x) - wr) - s.rate_cap_radps, 0)
+    over = over / s.rate_cap_radps
+    res.append(wq * s.w_rate_cap * over)
+    res.append(np.sqrt(s.w_current) * v)
+    res.append(np.sqrt(s.w_current_rate) * (v - v_prev))
+    g.append(lay.dT_K(x) / s.dT_max_K)
+    lbg += [-mg] * n
+    ubg += [mg] * n
+    for y in (y0, y1):
+        g.append(y[i_pow] / s.power_max_W)
+        lbg.append(-np.inf)
+        ubg.append(mg)
+    if thermal_kn:
+        g.append(y1[i_kn] / s.knudsen[1])
+        lbg += [-np.inf] * n
+        ubg += [mg] * n
+        g.append(y1[i_kn] / s.knudsen[0])
+        lbg += [2 - mg] * n
+        ubg += [np.inf] * n
+    return x, res, g, lbg, ubg
+
+
+def model_param_vector(params: ModelParams, d_res):
+    """The model's parameter vector with the residual torque d_res (symbolic) as its
+    constant torque."""
+    base = params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+    k_tc = _param_offset("torque_const_Nm")
+    return ca.vertcat(ca.DM(base[:k_tc]), d_res, ca.DM(base[k_tc + 3 :]))
+
+
 class FullNMPC(Controller):
     """Full thermal NMPC; mode 'rti' (one GN-SQP iteration per step) or 'ipopt'."""
 
@@ -119,7 +177,6 @@ class FullNMPC(Controller):
 
     def _build(self) -> None:
         m, s, H, nu = self.model, self.s, self.H, self.nu
-        n, lay = m.n_pairs, m.layout
         x0 = ca.SX.sym("x0", m.nx)
         V = ca.SX.sym("V", nu, H)
         qr = ca.SX.sym("q_ref", 4)
@@ -127,55 +184,20 @@ class FullNMPC(Controller):
         wq = ca.SX.sym("w_q")  # attitude weight (0 when only the rate is tracked)
         Vprev = ca.SX.sym("u_prev", nu)
         d_res = ca.SX.sym("d_res", 3)  # residual torque estimate (observer), N m
-        base = self.params.with_(torque_const_Nm=np.zeros(3)).to_vector()
-        k_tc = _param_offset("torque_const_Nm")
-        pv = ca.vertcat(ca.DM(base[:k_tc]), d_res, ca.DM(base[k_tc + 3 :]))
+        pv = model_param_vector(self.params, d_res)
         Phi = rk4_step(m.f, m.nx, m.nu, m.np, s.substeps)
-        U = V * s.current_scale_A
         qrc = ca.vertcat(qr[0], -qr[1], -qr[2], -qr[3])
         res, g = [], []
         x = x0
-        names = m.output_names
-        i_pow, i_kn = names.index("power_W"), names.index("knudsen")
-        thermal_kn = any(not p.gas.is_hard_sphere for p in m.sc.pairs)
-        mg = 1.0 - s.margin
         lbg, ubg = [], []
         for k in range(H):
-            uk = U[:, k]
-            y0 = m.outputs(x, uk, pv)
-            x, _ = Phi(x, uk, pv, s.dt_s)
-            y1 = m.outputs(x, uk, pv)
-            qe = quat_multiply(qrc, lay.quaternion(x))
-            res.append(wq * s.w_attitude * qe[1:4] / s.theta_scale_rad)
-            # rate error; in rate mode the axes across the spin count w_transverse times more,
-            # since their integral is the wander of the spin axis in inertial space
-            de = (lay.rate_radps(x) - wr) / s.rate_scale_radps
-            e_sp = wr / ca.sqrt(ca.dot(wr, wr) + 1e-30)  # smooth at wr = 0 (no NaN gradient)
-            de_par = ca.dot(e_sp, de) * e_sp
-            k_tr = 1 + (1 - wq) * (s.w_transverse - 1)
-            res.append(s.w_rate * (de_par + k_tr * (de - de_par)))
-            # attitude mode: soft cap on the rate, so a short horizon never outruns the
-            # thermal lag (hinge, piecewise linear: fine for Gauss-Newton)
-            over = ca.fmax(ca.fabs(lay.rate_radps(x) - wr) - s.rate_cap_radps, 0)
-            over = over / s.rate_cap_radps
-            res.append(wq * s.w_rate_cap * over)
-            res.append(np.sqrt(s.w_current) * V[:, k])
-            dv = V[:, k] - (Vprev if k == 0 else V[:, k - 1])
-            res.append(np.sqrt(s.w_current_rate) * dv)
-            g.append(lay.dT_K(x) / s.dT_max_K)
-            lbg += [-mg] * n
-            ubg += [mg] * n
-            for y in (y0, y1):
-                g.append(y[i_pow] / s.power_max_W)
-                lbg.append(-np.inf)
-                ubg.append(mg)
-            if thermal_kn:
-                g.append(y1[i_kn] / s.knudsen[1])
-                lbg += [-np.inf] * n
-                ubg += [mg] * n
-                g.append(y1[i_kn] / s.knudsen[0])
-                lbg += [2 - mg] * n
-                ubg += [np.inf] * n
+            x, r_k, g_k, lb_k, ub_k = stage_terms(
+                m, s, Phi, x, V[:, k], Vprev if k == 0 else V[:, k - 1], pv, qrc, wr, wq
+            )
+            res += r_k
+            g += g_k
+            lbg += lb_k
+            ubg += ub_k
         r = ca.vertcat(*res)
         gv = ca.vertcat(*g)
         v = ca.vec(V)
@@ -197,6 +219,14 @@ class FullNMPC(Controller):
             self._buf.set_res(i, memoryview(o))
         self._trip = [self.F.sparsity_out(i).get_triplet() for i in (1, 3)]
         self._shapes = [self.F.sparsity_out(i).shape for i in (1, 3)]
+        self._set_current_cap()
+        if self.mode == "ipopt":
+            self._build_ipopt(v, P, r, gv)
+
+    def _set_current_cap(self) -> None:
+        """Per-pair current box of the QP (A and scaled), from an equal share of P_max."""
+        m, s = self.model, self.s
+        n, mg = m.n_pairs, 1.0 - s.margin
         # Power is quadratic in the currents, which a QP cannot hold exactly. An equal share of
         # P_max per pair, with the Peltier term at dT_max, gives a per-pair current box that is
         # an inner (always feasible) polyhedral approximation of the power limit:
@@ -206,26 +236,28 @@ class FullNMPC(Controller):
         i_share = pair_current_for_power_A(teds, share, s.dT_max_K)
         self.current_cap_A = np.minimum(s.current_max_A * mg, i_share)
         self._vmax = self.current_cap_A / s.current_scale_A
-        if self.mode == "ipopt":
-            nlp = {"x": v, "p": P, "f": ca.sumsqr(r), "g": gv}
-            self.solver = ca.nlpsol(
-                "nmpc_ipopt",
-                "ipopt",
-                nlp,
-                {
-                    "print_time": False,
-                    "error_on_fail": False,
-                    "ipopt": {
-                        "print_level": 0,
-                        "sb": "yes",
-                        "tol": 1e-8,
-                        "max_iter": 200,
-                        "bound_relax_factor": 0.0,
-                        "mu_strategy": "adaptive",
-                        "warm_start_init_point": "yes",
-                    },
+
+    def _build_ipopt(self, v, P, r, gv) -> None:
+        """IPOPT on the same NLP (mode "ipopt"): sum of squared residuals, same constraints."""
+        nlp = {"x": v, "p": P, "f": ca.sumsqr(r), "g": gv}
+        self.solver = ca.nlpsol(
+            "nmpc_ipopt",
+            "ipopt",
+            nlp,
+            {
+                "print_time": False,
+                "error_on_fail": False,
+                "ipopt": {
+                    "print_level": 0,
+                    "sb": "yes",
+                    "tol": 1e-8,
+                    "max_iter": 200,
+                    "bound_relax_factor": 0.0,
+                    "mu_strategy": "adaptive",
+                    "warm_start_init_point": "yes",
                 },
-            )
+            },
+        )
 
     def _evaluate(self, v0: np.ndarray, P: np.ndarray):
         """Residuals, constraints and their dense Jacobians at (v0, P)."""
@@ -240,6 +272,34 @@ class FullNMPC(Controller):
             A[rows, cols] = nz
             dense.append(A)
         return self._outs[0].copy(), dense[0], self._outs[2].copy(), dense[1]
+
+    def condensed_qp(self, v0: np.ndarray, P: np.ndarray, lb: np.ndarray, ub: np.ndarray):
+        """The RTI's condensed QP at v0: min 1/2 d'H d + f'd, bl <= [d; A d] <= bu (DAQP form)."""
+        r, Jr, g, Jg = self._evaluate(v0, P)
+        Hm = 2.0 * Jr.T @ Jr
+        Hm[np.diag_indices_from(Hm)] += 1e-9
+        f = 2.0 * Jr.T @ r
+        bu = np.minimum(np.concatenate([ub - v0, self._ubg - g]), 1e30)
+        bl = np.maximum(np.concatenate([lb - v0, self._lbg - g]), -1e30)
+        return Hm, f, Jg, bl, bu
+
+    def _rti_step(self, v0, P, lb, ub, info: dict) -> tuple[np.ndarray, SolveStatus]:
+        """One Gauss-Newton QP from v0 (condensed, DAQP): the new plan and the QP's status."""
+        import daqp
+
+        Hm, f, Jg, bl, bu = self.condensed_qp(v0, P, lb, ub)
+        dv, _, flag, qinfo = daqp.solve(
+            np.ascontiguousarray(Hm),
+            f,
+            np.ascontiguousarray(Jg),
+            bu,
+            bl,
+            np.zeros(bu.size, dtype=np.int32),
+        )
+        info["qp_iterations"] = int(qinfo.get("iterations", 0))
+        status = status_from_daqp(flag)
+        v = np.clip(v0 + np.asarray(dv), lb, ub) if status.usable else v0
+        return v, status
 
     def set_failed(self, failed: list[int]) -> None:
         """Failed pairs get zero current in the plan."""
@@ -279,27 +339,7 @@ class FullNMPC(Controller):
         status = SolveStatus.OPTIMAL
         info: dict = {}
         if self.mode == "rti":
-            r, Jr, g, Jg = self._evaluate(v0, P)
-            Hm = 2.0 * Jr.T @ Jr
-            Hm[np.diag_indices_from(Hm)] += 1e-9
-            f = 2.0 * Jr.T @ r
-            import daqp
-
-            bu = np.concatenate([ub - v0, self._ubg - g])
-            bl = np.concatenate([lb - v0, self._lbg - g])
-            bu = np.minimum(bu, 1e30)
-            bl = np.maximum(bl, -1e30)
-            dv, _, flag, qinfo = daqp.solve(
-                np.ascontiguousarray(Hm),
-                f,
-                np.ascontiguousarray(Jg),
-                bu,
-                bl,
-                np.zeros(bu.size, dtype=np.int32),
-            )
-            info["qp_iterations"] = int(qinfo.get("iterations", 0))
-            status = status_from_daqp(flag)
-            v = np.clip(v0 + np.asarray(dv), lb, ub) if status.usable else v0
+            v, status = self._rti_step(v0, P, lb, ub, info)
         else:
             sol = self.solver(x0=v0, p=P, lbx=lb, ubx=ub, lbg=self._lbg, ubg=self._ubg)
             st = self.solver.stats()

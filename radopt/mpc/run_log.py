@@ -105,6 +105,10 @@ def summarize_log(path: str | Path) -> dict:
     except (TypeError, ValueError):
         lo, hi = 0.0, np.inf
     win = (t >= lo) & (t <= hi) & np.isfinite(p)
+    # steady state: the last half of the hold window (radopt.mpc.runner.steady_window_s)
+    end = hi if np.isfinite(hi) else (float(t.max()) if t.size else lo)
+    s_lo = lo + 0.5 * (end - lo)
+    steady = win & (t >= s_lo)
     reasons: dict = {}
     for r in rows:
         if r.get("fallback"):
@@ -123,6 +127,11 @@ def summarize_log(path: str | Path) -> dict:
         "skipped_lines": skipped,
         "pointing_rms_arcsec": float(np.sqrt(np.mean(p[win] ** 2))) if win.any() else None,
         "pointing_max_arcsec": float(np.max(p[win])) if win.any() else None,
+        "steady_window_s": [s_lo, end],
+        "steady_pointing_rms_arcsec": (
+            float(np.sqrt(np.mean(p[steady] ** 2))) if steady.any() else None
+        ),
+        "steady_pointing_max_arcsec": float(np.max(p[steady])) if steady.any() else None,
         "fallbacks": int(sum(reasons.values())),
         "fallback_reasons": reasons,
         "solve_time_ms": time_stats(times),

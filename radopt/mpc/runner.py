@@ -10,7 +10,6 @@ The parts are public: docs/mpc.md writes the same loop by hand.
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,6 +27,7 @@ from radopt.mpc.scenario import MpcScenario
 from radopt.mpc.sensing import make_sensing
 from radopt.mpc.supervisor import Command, CommandSupervisor
 from radopt.mpc.torque_level import PDController, TorqueMPC
+from radopt.provenance import provenance
 from radopt.signals import InterruptGuard
 
 __all__ = [
@@ -37,32 +37,63 @@ __all__ = [
     "finish_run",
     "log_row",
     "make_backup",
+    "measurement_uncertainty",
     "make_controller",
     "make_supervisor",
     "pointing_error_arcsec",
+    "pointing_kind",
+    "rate_error_radps",
     "run_closed_loop",
     "run_status",
     "summarize_log",
+    "steady_window_s",
     "summarize_run",
 ]
 
 ARCSEC = np.pi / 180 / 3600
 
 
+def measurement_uncertainty(sc: MpcScenario) -> dict[str, float]:
+    """How far the vane temperatures the controller sees may be from the truth, for the
+    torque-level power guard: 4 sqrt(2) sigma (+ the quantisation step) of the thermistors on
+    dT through the estimator (measured worst 0.017 K at sigma 0.005 K on slew_settle and
+    spinup_hold), or the truth sensing's delay (exact, but delay_steps intervals old)."""
+    if sc.estimator.type == "truth":
+        return {"dT_uncertainty_K": 0.0, "measurement_age_s": sc.delay_steps * sc.dt_s}
+    th = sc.sensors.thermistors
+    return {
+        "dT_uncertainty_K": 4.0 * np.sqrt(2.0) * th.sigma_K + th.quantisation_K,
+        "measurement_age_s": 0.0,
+    }
+
+
+def _torque_level_common(sc: MpcScenario) -> dict[str, Any]:
+    """Keyword arguments every torque-level controller of a scenario takes."""
+    return {
+        "allocator": sc.allocator,
+        "current_max_A": sc.nmpc.current_max_A,
+        **measurement_uncertainty(sc),
+    }
+
+
 def make_controller(sc: MpcScenario, name: str) -> Controller:
-    """Controller by name: full | full-ipopt | torque | pd."""
+    """Controller by name: full | full-ms | full-ipopt | torque | pd."""
     m, p, dt = sc.model, sc.controller_params, sc.dt_s
-    common: dict[str, Any] = {"allocator": sc.allocator, "current_max_A": sc.nmpc.current_max_A}
+    common = _torque_level_common(sc)
     if name in ("full", "full-ipopt"):
         mode = "rti" if name == "full" else "ipopt"
         return FullNMPC(m, p, sc.nmpc, mode=mode, control_dt_s=dt)
+    if name == "full-ms":  # the same NLP, stage-wise derivatives and a structured QP
+        from radopt.mpc.nmpc_structured import StructuredNMPC
+
+        return StructuredNMPC(m, p, sc.nmpc, control_dt_s=dt)
     if name == "torque":
         return TorqueMPC(m, p, dt, **sc.torque, **common)
     if name == "pd":
         return PDController(m, p, dt, **sc.pd, **common)
     from radopt.errors import InputError
 
-    raise InputError(f"unknown controller {name!r}; one of full, torque, pd")
+    raise InputError(f"unknown controller {name!r}; one of full, full-ms, full-ipopt, torque, pd")
 
 
 def pointing_error_arcsec(q: np.ndarray, ref) -> float:
@@ -97,21 +128,19 @@ class RunOutput:
 def make_backup(sc: MpcScenario) -> PDController:
     """The last-resort baseline of a scenario: quaternion PD through the allocator."""
     return PDController(
-        sc.model,
-        sc.controller_params,
-        sc.dt_s,
-        **sc.pd,
-        allocator=sc.allocator,
-        current_max_A=sc.nmpc.current_max_A,
+        sc.model, sc.controller_params, sc.dt_s, **sc.pd, **_torque_level_common(sc)
     )
 
 
-def make_supervisor(sc: MpcScenario, controller: str | Controller) -> CommandSupervisor:
-    """The named (or given) controller with the scenario's fallbacks around it."""
+def make_supervisor(
+    sc: MpcScenario, controller: str | Controller, backup: Controller | None = None
+) -> CommandSupervisor:
+    """The named (or given) controller with the scenario's fallbacks around it (backup: the
+    last-resort controller, default make_backup(sc))."""
     ctrl = make_controller(sc, controller) if isinstance(controller, str) else controller
     return CommandSupervisor(
         ctrl,
-        make_backup(sc),
+        make_backup(sc) if backup is None else backup,
         sc.model.layout,
         dt_s=sc.dt_s,
         late_fraction=sc.late_fraction,
@@ -163,20 +192,36 @@ def run_closed_loop(
     controller: str | Controller = "full",
     out_dir: str | Path | None = None,
     progress: bool = True,
+    backup: Controller | None = None,
 ) -> RunOutput:
     """Fly the scenario with the named controller; stream log.jsonl to out_dir if given.
+
+    backup: the supervisor's last-resort controller (default: a new make_backup(sc)).
 
     Built from parts a user can recombine (docs/mpc.md shows a loop written by hand):
     make_sensing (sensors + estimator, or the truth: what the controller sees),
     CommandSupervisor (controller with fallbacks), apply_command (the plant over one interval
     with the command latency), RunLog, and finish_run (outputs, summary, files).
     """
-    sup = make_supervisor(sc, controller)
-    sensing = make_sensing(sc)
-    plant = Plant(sc.model, sc.plant_params, dt_s=sc.dt_s)
+    k_steps = int(round(sc.duration_s / sc.dt_s))
+    bar = None
+    if progress:  # before the build (the full NMPC takes seconds): a "building" stage
+        from radopt.mpc.progress import progress_bar
+
+        label = f"{sc.name}/{controller if isinstance(controller, str) else controller.name}"
+        bar = progress_bar(k_steps, f"{label}: building controller")
+    try:
+        sup = make_supervisor(sc, controller, backup)
+        sensing = make_sensing(sc)
+        plant = Plant(sc.model, sc.plant_params, dt_s=sc.dt_s)
+    except BaseException:
+        if bar is not None:
+            bar.close()
+        raise
+    if bar is not None:
+        bar.set_description(f"{sc.name}/{sup.controller.name}")
     failures = FailureSchedule(sc.failures)
     lay = sc.model.layout
-    k_steps = int(round(sc.duration_s / sc.dt_s))
     nu = sc.model.nu
     x = sc.x0.copy()
     X = np.empty((k_steps + 1, x.size))
@@ -196,18 +241,6 @@ def run_closed_loop(
             "hold_window_s": list(sc.hold_window_s),
         }
         log = RunLog(out / "log.jsonl", header)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        # disable=None: no bar when stderr is not a terminal (CI logs stay readable)
-        bar = tqdm(
-            total=k_steps,
-            desc=f"{sc.name}/{sup.controller.name}",
-            leave=False,
-            file=sys.stderr,
-            disable=None,
-        )
     point[0] = pointing_error_arcsec(lay.quaternion(x), sc.reference_at(0.0))
     done, stop, interrupted = 0, None, None  # steps completed; why the run ended early
     try:
@@ -339,9 +372,20 @@ def finish_run(
         window = (lo, hi) if np.any((t_rec >= lo) & (t_rec <= hi)) else None
         summary["estimation"] = rec.report(window)
     summary["command_latency_s"] = sc.command_latency_s
+    summary["limits"] = getattr(sc, "limits", None) or None  # in force, and where from
+    summary["provenance"] = provenance(getattr(sc, "input_files", ()), sc.seed)
     summary.update(run_status(sc, failed, error, interrupted))
-    if error is not None:
-        summary["pointing_rms_arcsec"] = summary["pointing_max_arcsec"] = None
+    if error is not None:  # no pointing figures: they would be wrong
+        for k in (
+            "pointing_rms_arcsec",
+            "pointing_max_arcsec",
+            "steady_pointing_rms_arcsec",
+            "steady_pointing_max_arcsec",
+            "rate_error_rms_radps",
+            "rate_error_max_radps",
+            "steady_rate_error_rms_radps",
+        ):
+            summary[k] = None
     run = RunOutput(
         summary,
         t_s,
@@ -395,11 +439,55 @@ def run_status(
     return {"status": status, "error": error, "failures": rep}
 
 
+STEADY_FRACTION = 0.5
+"""The steady-state figures are taken over the last STEADY_FRACTION of the hold window (after
+the transient at its start: the initial error, a slew's or spin-up's settling)."""
+
+
+def steady_window_s(sc: MpcScenario) -> tuple[float, float]:
+    """The steady-state window: the last half of the hold window, s."""
+    lo, hi = sc.hold_window_s
+    return (float(lo + (1.0 - STEADY_FRACTION) * (hi - lo)), float(hi))
+
+
+def pointing_kind(sc: MpcScenario) -> str:
+    """What the pointing figure measures: "attitude" (tracked attitude error), "spin-axis"
+    (direction error of the spin axis: every phase is a spin) or "attitude/spin-axis"."""
+    track = {ph.reference.track_attitude for ph in sc.phases}
+    if track == {True}:
+        return "attitude"
+    return "spin-axis" if track == {False} else "attitude/spin-axis"
+
+
+def rate_error_radps(sc: MpcScenario, t_s: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """|w - w_ref(t)| at every sample, rad/s (w_ref is 0 for a tracked attitude)."""
+    w = sc.model.layout.rate_radps(np.asarray(X))
+    ref = np.array([sc.reference_at(float(t)).w_radps for t in t_s]).reshape(-1, 3)
+    return np.linalg.norm(w - ref, axis=1)
+
+
+def _rms(v: np.ndarray) -> float | None:
+    return float(np.sqrt(np.mean(v**2))) if v.size else None
+
+
+def _max(v: np.ndarray) -> float | None:
+    return float(np.max(v)) if v.size else None
+
+
 def summarize_run(sc, name, t_s, point, solve_ms, power, dT, fallbacks, X) -> dict:
-    """Headline figures of a run: pointing over the hold window, fallbacks, times, limits."""
+    """Headline figures of a run: pointing over the hold window, fallbacks, times, limits.
+
+    Beside the whole-window figures, "steady_*" over the steady-state window (the last half
+    of the hold window, "steady_window_s"), and the rate error |w - w_ref| (the figure that
+    matters in a spin, where "pointing" is the spin axis's direction error).
+    """
     lo, hi = sc.hold_window_s
     win = (t_s >= lo) & (t_s <= hi)
     pw = point[win]
+    s_lo, s_hi = steady_window_s(sc)
+    steady = (t_s >= s_lo) & (t_s <= s_hi)
+    ps = point[steady]
+    rate_err = rate_error_radps(sc, t_s, X)
     reasons: dict = {}
     for f in fallbacks:
         reasons[f["reason"]] = reasons.get(f["reason"], 0) + 1
@@ -409,12 +497,20 @@ def summarize_run(sc, name, t_s, point, solve_ms, power, dT, fallbacks, X) -> di
         "steps": int(len(t_s) - 1),
         "dt_s": sc.dt_s,
         "hold_window_s": [lo, hi],
-        "pointing_rms_arcsec": float(np.sqrt(np.mean(pw**2))) if pw.size else None,
-        "pointing_max_arcsec": float(np.max(pw)) if pw.size else None,
+        "pointing_rms_arcsec": _rms(pw),
+        "pointing_max_arcsec": _max(pw),
         "fallbacks": len(fallbacks),
         "fallback_reasons": reasons,
         "solve_time_ms": time_stats(solve_ms),
         "peak_power_W": float(np.max(power)),
         "max_abs_dT_K": float(np.max(np.abs(dT))),
         "final_rate_radps": sc.model.layout.rate_radps(X[-1]).tolist(),
+        "pointing_kind": pointing_kind(sc),
+        "steady_window_s": [s_lo, s_hi],
+        "steady_pointing_rms_arcsec": _rms(ps),
+        "steady_pointing_max_arcsec": _max(ps),
+        "rate_error_rms_radps": _rms(rate_err[win]),
+        "rate_error_max_radps": _max(rate_err[win]),
+        "steady_rate_error_rms_radps": _rms(rate_err[steady]),
+        "final_rate_error_radps": float(rate_err[-1]),
     }

@@ -25,6 +25,8 @@ from radopt.mpc.base import Reference
 from radopt.mpc.nmpc import NmpcSettings
 from radopt.scenario import (
     Disturbances,
+    effective_limits,
+    limits_report,
     open_problem,
     read_disturbances,
     read_initial,
@@ -33,7 +35,10 @@ from radopt.scenario import (
 )
 from radopt.spacecraft.loader import KEYS as SPACECRAFT_KEYS
 
-CONTROLLERS = ("full", "torque", "pd")
+CONTROLLERS = ("full", "full-ms", "full-ipopt", "torque", "pd")
+"""Controllers a scenario can be flown with (docs/mpc.md)."""
+COMPARED_CONTROLLERS = ("full", "torque", "pd")
+"""The ones `compare-controllers` flies unless told otherwise (full-ipopt is the slow reference)."""
 RPM = 2 * np.pi / 60
 
 STEPS_MAX = 200_000
@@ -230,6 +235,8 @@ class MpcScenario:
     command_latency_s: float = 0.0
     max_error_rad: float = 0.02
     force_failure_steps: tuple[int, ...] = field(default_factory=tuple)
+    limits: dict = field(default_factory=dict)  # the limits in force and their sources
+    input_files: tuple[Path, ...] = ()  # the scenario file and its spacecraft file
 
     def reference_at(self, t_s: float) -> Reference:
         """The reference of the phase in force at t_s."""
@@ -246,12 +253,14 @@ def load_scenario(
     duration_s: float | None = None,
     duration_name: str = "duration_s",
     estimator: str | None = None,
+    overrides: dict | None = None,
 ) -> MpcScenario:
     """Read a closed-loop scenario (see problems/hold_srp.toml); duration_s shortens it.
 
     duration_s must be finite and at least one control interval; duration_name is how an
     error names it (the CLI passes "--duration"). estimator overrides [estimator] type
-    ("mekf" or "truth").
+    ("mekf" or "truth"). overrides: dotted keys set before the file is read (see
+    radopt.scenario.open_problem), checked like the file's own values.
     """
     root, path = open_problem(
         path,
@@ -269,6 +278,7 @@ def load_scenario(
             "torque",
             "limits",
         },
+        overrides,
     )
     pr = root.sub("problem")
     pr.unknown_keys(
@@ -286,6 +296,11 @@ def load_scenario(
         }
     )
     sc = resolve_spacecraft(pr, path.parent)
+    # the limits in force: [limits] here over the spacecraft file's over the one default;
+    # every controller, the allocator and the inner loop read them from the model's spacecraft
+    lim = root.sub("limits", required=False)
+    lim.unknown_keys({"dT_max_K", "power_max_W", "current_max_A", "knudsen"})
+    sc = effective_limits(lim, KEYS, sc)
     dist = read_disturbances(root)
     model = AttitudeModel(sc, actuator="thermal", controls="pair", srp=dist.srp)
     nominal = dist.params_at(model.nominal_params(), 0.0)
@@ -379,8 +394,6 @@ def load_scenario(
         if t_f > file_dur:
             raise f.fail("t_s", f"{t_f!r} s is after the end of the run ({file_dur:g} s)")
         fails.append((t_f, pair))
-    lim = root.sub("limits", required=False)
-    lim.unknown_keys({"dT_max_K", "power_max_W", "current_max_A", "knudsen"})
     kn = lim.key(KEYS, "limits.knudsen")
     if not kn[0] < kn[1]:
         raise lim.fail("knudsen", f"need low < high, got {kn.tolist()}")
@@ -420,17 +433,14 @@ def load_scenario(
         w_rate=nm.key(KEYS, "nmpc.w_rate"),
         w_current=nm.key(KEYS, "nmpc.w_current"),
         w_current_rate=nm.key(KEYS, "nmpc.w_current_rate"),
-        dT_max_K=lim.key(KEYS, "limits.dT_max_K", sc.limits.dT_max_K),
-        power_max_W=lim.key(KEYS, "limits.power_max_W", sc.limits.power_max_W),
-        current_max_A=lim.key(KEYS, "limits.current_max_A", sc.current_max_A),
+        dT_max_K=sc.limits.dT_max_K,
+        power_max_W=sc.limits.power_max_W,
+        current_max_A=sc.current_max_A,
         knudsen=(float(kn[0]), float(kn[1])),
     )
-    rating = min(p.ted.current_max_A for p in sc.pairs)
-    if nmpc.current_max_A is not None and nmpc.current_max_A > rating:
-        raise lim.fail(
-            "current_max_A",
-            f"{nmpc.current_max_A!r} A exceeds the weakest TED's rating {rating:g} A",
-        )
+    kn_src = (
+        f"problem file {lim.fname}" if lim.has("knudsen") else "default (the transitional regime)"
+    )
     pd = root.sub("pd", required=False)
     pd.unknown_keys({"wn_radps", "zeta"})
     tq = root.sub("torque", required=False)
@@ -468,6 +478,8 @@ def load_scenario(
         estimator=est_cfg,
         command_latency_s=_latency(pr, dt),
         max_error_rad=np.radians(pr.key(KEYS, "problem.max_error_deg")),
+        limits=limits_report(sc, {"knudsen": (list(nmpc.knudsen), kn_src)}),
+        input_files=tuple(p for p in (path, Path(sc.source)) if str(p)),
     )
 
 

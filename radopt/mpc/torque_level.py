@@ -46,6 +46,8 @@ class _TorqueLevelBase(Controller):
         inner_tau_s: float = 3.0,
         current_max_A: float | None = None,  # A; None: the spacecraft's (sc.current_max_A)
         observer_beta: float = 0.05,
+        dT_uncertainty_K: float = 0.0,  # K: how far the measured dT may be from the truth
+        measurement_age_s: float = 0.0,  # s: how old the measured temperatures may be
     ) -> None:
         sc = model.sc
         self.model, self.params, self.dt = model, params, dt_s
@@ -58,7 +60,15 @@ class _TorqueLevelBase(Controller):
         self.problem = problem_from_spacecraft(sc, **kw)
         self.alloc = make_allocator(self.problem, allocator)
         self.B = effectiveness_matrix_Nm_per_K(sc)
-        self.inner = InnerLoop(sc, dt_s, inner_tau_s, current_max_A)
+        # the power guard bounds the true power over each interval (hard limit, see InnerLoop)
+        self.inner = InnerLoop(
+            sc,
+            dt_s,
+            inner_tau_s,
+            current_max_A,
+            dT_uncertainty_K=dT_uncertainty_K,
+            measurement_age_s=measurement_age_s,
+        )
         self.obs = ResidualTorqueObserver(self.J, dt_s, observer_beta)
         self.u_prev = np.zeros(sc.n_pairs)
         self.failed: list[int] = []
@@ -114,6 +124,7 @@ class _TorqueLevelBase(Controller):
             torque_cmd_Nm=tau_cmd.tolist(),
             allocation=res.status.value,
             allocation_us=res.solve_time_us,
+            power_guard_scale=self.inner.last_scale,
         )
         return StepResult(cur, st, dt_ms, plan=plan, info=info)
 

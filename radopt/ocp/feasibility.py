@@ -142,12 +142,68 @@ def time_budget_message(p: OcpProblem, bound: TimeBound | None) -> str | None:
     )
 
 
+TIGHT_BUDGET_FACTOR = 1.5
+"""A time budget below this multiple of the rigid bang-bang estimate (plus the thermal lag) is
+tight: the request may be infeasible, and IPOPT slow to find out; the pre-check says so."""
+
+
+def rigid_time_estimate_s(p: OcpProblem) -> float:
+    """Rigid-body bang-bang time at the actuator's authority along the manoeuvre axis, s.
+
+    Rest-to-rest slew by theta about e: 2 sqrt(theta e'Je / tau_e); spin-up: |J dw| / tau_e
+    with tau_e the largest torque along e (LP over the dT box). Not a hard bound (a free slew
+    can beat the eigenaxis), the time the eigenaxis manoeuvre would take without thermal lag.
+    """
+    from radopt.ocp.transcription import axis_authority_Nm
+
+    J = p.params.inertia_kgm2
+    if p.maneuver == "slew":
+        e = p.rotation_axis_body
+        return float(
+            2.0 * np.sqrt(p.rotation_angle_rad * float(e @ J @ e) / axis_authority_Nm(p, e))
+        )
+    dw = p.w_target_radps - p.w0_radps
+    e = dw / max(float(np.linalg.norm(dw)), 1e-300)
+    return float(np.linalg.norm(J @ dw) / axis_authority_Nm(p, e))
+
+
+def time_budget_note(p: OcpProblem, bound: TimeBound | None) -> str | None:
+    """How tight the allowed time is, when it is tight (None otherwise), naming the key.
+
+    Tight: below TIGHT_BUDGET_FACTOR times the rigid bang-bang estimate along the axis plus the
+    thermal lag of the time guess. E.g. ``problem.max_time_s = 2400 s is only 1.02x the
+    bang-bang bound 2356 s ...``. Slews that do not start at rest get no note.
+    """
+    from radopt.ocp.transcription import thermal_lag_s
+
+    if bound is None:
+        return None
+    key = "final_time_s" if p.final_time_s is not None else "max_time_s"
+    allowed = p.final_time_s if p.final_time_s is not None else p.max_time_s
+    rigid = rigid_time_estimate_s(p)
+    lag = thermal_lag_s(p)
+    estimate = rigid + lag
+    if allowed >= TIGHT_BUDGET_FACTOR * estimate:
+        return None
+    kind = "rest-to-rest slew" if p.maneuver == "slew" else "spin-up (J dw / tau)"
+    lag_txt = f" plus a thermal lag of about {lag:.3g} s" if lag > 0 else ""
+    return (
+        f"tight time budget: problem.{key} = {allowed:g} s is only {allowed / bound.lower_s:.3g}x "
+        f"the hard bang-bang bound {bound.lower_s:.4g} s and {allowed / estimate:.3g}x the "
+        f"{kind} bang-bang time {rigid:.4g} s along the axis{lag_txt}: the request may be "
+        "infeasible, and IPOPT slow to decide it (`radopt solve --time-limit S` caps the solve)"
+    )
+
+
 __all__ = [
+    "TIGHT_BUDGET_FACTOR",
     "TimeBound",
     "actuator_torque_max_Nm",
     "disturbance_torque_max_Nm",
     "is_null_maneuver",
     "max_torque_norm_Nm",
+    "rigid_time_estimate_s",
     "time_budget_message",
+    "time_budget_note",
     "time_lower_bound",
 ]

@@ -120,7 +120,7 @@ KEYS: dict[str, Key] = {
         "N m",
         0.0,
         1.0,
-        [2e-5, 2e-5, 1e-5],
+        "the spacecraft's pure-axis authority at dT_max_K (radopt geometry)",
         n=3,
         lo_open=True,
     ),
@@ -213,6 +213,7 @@ class OcpProblem:
     threads: int = 1  # threads the interval function is mapped over ([grid] threads)
     thermal_lag_s: float | None = None  # time-guess lag, s ([grid]); None: from the spacecraft
     time_limit_s: float | None = None  # IPOPT wall-clock limit ([solver] max_wall_time_s)
+    source: str = ""  # the problem file read (summary.json's limits and provenance)
 
     @property
     def rotation_angle_rad(self) -> float:
@@ -229,6 +230,16 @@ class OcpProblem:
         v = qe[1:]
         n = np.linalg.norm(v)
         return v / n if n > 1e-15 else np.array([1.0, 0.0, 0.0])
+
+
+def axis_authority_Nm(sc: Spacecraft, dT_max_K: float) -> np.ndarray:
+    """Largest pure torque about each body axis with every pair within +-dT_max_K, N m (an
+    LP over the effectiveness matrix: radopt.spacecraft.geometry.max_torque_along)."""
+    from radopt.spacecraft.geometry import effectiveness_matrix_Nm_per_K, max_torque_along
+
+    B = effectiveness_matrix_Nm_per_K(sc)
+    umax = np.full(B.shape[1], float(dT_max_K))
+    return np.array([max_torque_along(B, umax, e) for e in np.eye(3)])
 
 
 def load_ocp(path: str | Path) -> OcpProblem:
@@ -294,12 +305,17 @@ def load_ocp(path: str | Path) -> OcpProblem:
     kn = lim.key(KEYS, "limits.knudsen")
     if not 0 < kn[0] < kn[1]:
         raise lim.fail("knudsen", f"need 0 < low < high, got {kn.tolist()}")
+    dT_max = lim.key(KEYS, "limits.dT_max_K", sc.limits.dT_max_K)
+    if lim.has("torque_max_Nm"):
+        tau_box = lim.key(KEYS, "limits.torque_max_Nm", None)
+    else:  # the ideal actuator as strong as this spacecraft's vanes
+        tau_box = axis_authority_Nm(sc, dT_max)
     limits = OcpLimits(
-        dT_max_K=lim.key(KEYS, "limits.dT_max_K", sc.limits.dT_max_K),
+        dT_max_K=dT_max,
         power_max_W=lim.key(KEYS, "limits.power_max_W", sc.limits.power_max_W),
         current_max_A=lim.key(KEYS, "limits.current_max_A", sc.current_max_A),
         knudsen=(float(kn[0]), float(kn[1])),
-        torque_max_Nm=lim.key(KEYS, "limits.torque_max_Nm"),
+        torque_max_Nm=tau_box,
         margin=lim.key(KEYS, "limits.margin"),
     )
     check_current_limit(lim, sc, limits.current_max_A)
@@ -331,6 +347,7 @@ def load_ocp(path: str | Path) -> OcpProblem:
         raise pr.fail("final_time_s", f"objective {objective!r} needs a fixed final_time_s")
     return OcpProblem(
         name=pr.string("name", path.stem),
+        source=str(path),
         spacecraft=sc,
         model=model,
         params=params,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -13,9 +14,22 @@ from radopt.dynamics.plant import Plant, Trajectory
 from radopt.dynamics.quaternion import attitude_error_small_rad
 from radopt.errors import PlantError
 from radopt.jsonio import write_json
-from radopt.ocp.feasibility import is_null_maneuver, time_budget_message, time_lower_bound
+from radopt.ocp.feasibility import (
+    is_null_maneuver,
+    time_budget_message,
+    time_budget_note,
+    time_lower_bound,
+)
 from radopt.ocp.problem import OcpProblem, check_problem
-from radopt.ocp.transcription import Transcription, build, time_guess_s
+from radopt.ocp.progress import SolveProgress, attach_progress
+from radopt.ocp.transcription import (
+    Transcription,
+    build,
+    off_eigenaxis_rad,
+    perpendicular_axes,
+    symmetry_breaking_guess,
+    time_guess_s,
+)
 from radopt.signals import InterruptGuard
 from radopt.status import SolveStatus, status_from_ipopt
 
@@ -48,7 +62,9 @@ class Resimulation:
     """The optimal plan flown on the plant (CVODES); all None when there was no plan to fly.
 
     Errors against the target (attitude in arcsec, rates in rad/s), the worst excess over any
-    limit as a fraction of it (0 when all hold) and the margin left on each limit group.
+    limit as a fraction of it (0 when all hold) and the margin left on each limit group; then
+    a coast of post_coast_s seconds with the currents off (coast_after): the largest attitude
+    drift over it (arcsec) and the largest rate error against the target rate (rad/s).
     """
 
     final_attitude_error_arcsec: float | None = None  # slews only
@@ -58,7 +74,11 @@ class Resimulation:
     final_rate_radps: list[float] | None = None
     samples: int | None = None
     final_rate_rel_error: float | None = None  # spin-ups only: |w_f| / |w_target| - 1
+    post_coast_s: float | None = None  # length of the coast flown after the final time, s
+    post_coast_drift_arcsec: float | None = None
+    post_coast_rate_radps: float | None = None
     trajectory: Trajectory | None = None
+    coast: Trajectory | None = None  # the coast (currents off) after the final time
 
     def to_dict(self) -> dict:
         """JSON-ready, with summary.json's "resim" keys (an interface); no trajectory."""
@@ -74,6 +94,9 @@ class Resimulation:
         d["samples"] = self.samples
         if self.final_rate_rel_error is not None:
             d["final_rate_rel_error"] = self.final_rate_rel_error
+        d["post_coast_s"] = self.post_coast_s
+        d["post_coast_drift_arcsec"] = self.post_coast_drift_arcsec
+        d["post_coast_rate_radps"] = self.post_coast_rate_radps
         return d
 
 
@@ -93,7 +116,14 @@ class EigenaxisComparison:
             "final_time_s": self.final_time_s,
             "solve_time_s": self.solve_time_s,
             "time_ratio_eigenaxis_over_free": self.time_ratio_eigenaxis_over_free,
+            "free_no_better_than_eigenaxis": self.free_no_better,
         }
+
+    @property
+    def free_no_better(self) -> bool:
+        """The free plan is not faster than the eigenaxis one (NO_BETTER_THAN_EIGENAXIS)."""
+        r = self.time_ratio_eigenaxis_over_free
+        return bool(self.status.usable and r < 1 + NO_BETTER_THAN_EIGENAXIS)
 
 
 @dataclass(frozen=True)
@@ -116,6 +146,8 @@ class OcpResult:
     diagnosis: tuple[str, ...] = ()
     eigenaxis: EigenaxisComparison | None = None
     solver_status: str = ""
+    starts: tuple[dict, ...] = ()  # every IPOPT start (Start.to_dict), the kept one marked
+    notes: tuple[str, ...] = ()  # e.g. the pre-check's tight-time-budget note
 
     @property
     def outcome(self) -> str:
@@ -124,7 +156,7 @@ class OcpResult:
 
     def to_dict(self) -> dict:
         """JSON-ready summary (keys are a public interface); no final time: null."""
-        d = {
+        d: dict[str, Any] = {
             "name": self.name,
             "status": self.outcome,
             "objective": self.objective,
@@ -137,6 +169,9 @@ class OcpResult:
         }
         if self.eigenaxis is not None:
             d["eigenaxis"] = self.eigenaxis.to_dict()
+        if self.starts:
+            d["starts"] = list(self.starts)
+        d["notes"] = list(self.notes)
         return d
 
 
@@ -151,10 +186,19 @@ def _ipopt_options(p: OcpProblem, log_file: Path | None) -> dict:
     return opts
 
 
-def _run(p: OcpProblem, tr: Transcription, log_file: Path | None):
+def _run(
+    p: OcpProblem,
+    tr: Transcription,
+    log_file: Path | None,
+    *,
+    stage: str = "solve",
+    progress: Callable[[SolveProgress], None] | None = None,
+):
     tr.opti.solver(
         "ipopt", {"print_time": False, "error_on_fail": False}, _ipopt_options(p, log_file)
     )
+    if progress is not None:
+        attach_progress(tr, stage, progress)
     t0 = time.perf_counter()
     error: Exception | None = None
     guard = InterruptGuard()  # IPOPT swallows Ctrl-C / SIGTERM: note them, raise them after
@@ -206,14 +250,124 @@ def _result_without_solve(
     )
 
 
+ON_EIGENAXIS_RAD = 1e-4
+"""A free slew plan whose attitudes stay within this of the eigenaxis path (rad) lies on it."""
+
+
+@dataclass
+class Start:
+    """One IPOPT solve of the NLP from one initial guess."""
+
+    guess: str
+    status: SolveStatus
+    status_txt: str
+    stats: dict
+    wall: float
+    iterations: int
+    T: float
+    X: np.ndarray  # empty when IPOPT did not start
+    U: np.ndarray
+    objective: float
+    off_eigenaxis_rad: float
+
+    @property
+    def ok(self) -> bool:
+        """A usable solution (optimal or IPOPT's acceptable level)."""
+        return self.status.usable
+
+    def to_dict(self) -> dict:
+        """JSON-ready, summary.json's "starts" entries (an interface)."""
+        return {
+            "guess": self.guess,
+            "status": summary_status(self.status),
+            "solver_status": self.status_txt,
+            "final_time_s": self.T if np.isfinite(self.T) else None,
+            "objective": self.objective if np.isfinite(self.objective) else None,
+            "iterations": self.iterations,
+            "solve_time_s": self.wall,
+            "off_eigenaxis_deg": float(np.degrees(self.off_eigenaxis_rad)),
+        }
+
+
+def _start_log(log_file: Path, k: int) -> Path:
+    """IPOPT log of start k + 1 beside the first one's: ipopt.log -> ipopt_start2.log."""
+    return log_file.with_name(f"{log_file.stem}_start{k + 1}{log_file.suffix}")
+
+
+def _start(p: OcpProblem, tr: Transcription, log_file, guess: str, stage: str, progress) -> Start:
+    """Solve tr once and read its point (the last iterate when IPOPT failed)."""
+    sol, wall, stats = _run(p, tr, log_file, stage=stage, progress=progress)
+    status_txt = str(stats.get("return_status", ""))
+    status = status_from_ipopt(status_txt)
+    if status.usable and (sol is None or not stats.get("success", False)):
+        status = SolveStatus.FAILED  # CasADi did not accept the point
+    nan = float("nan")
+    if status_txt == "Not_Started":
+        X0, U0 = np.zeros((0, p.model.nx)), np.zeros((0, p.model.nu))
+        return Start(guess, status, status_txt, stats, wall, 0, nan, X0, U0, nan, nan)
+    val = sol.value if status.usable and sol is not None else tr.opti.debug.value
+    T = float(val(tr.T))
+    X = np.asarray(val(tr.X)).T
+    U = np.asarray(val(tr.U)).T.reshape(p.intervals, p.model.nu)
+    off = off_eigenaxis_rad(p, X) if p.maneuver == "slew" else nan
+    return Start(
+        guess,
+        status,
+        status_txt,
+        stats,
+        wall,
+        int(stats.get("iter_count", 0)),
+        T,
+        X,
+        U,
+        float(val(tr.opti.f)),
+        off,
+    )
+
+
+def _two_phase(p, T_guess, eig, t_min, guess, log_file, what, stage, progress) -> Start:
+    """One start. The thermal actuator's is solved in two phases: first with only the net
+    torque zero at the final instant (the old terminal condition, which IPOPT finds easily),
+    then with every pair quiescent (dT = 0) from that point. Asked for directly, the quiescent
+    spinup_4rpm wandered (T up to 1700 s, infeasibility 1e7 after 60 iterations); in two phases
+    it takes 66 + 20 iterations. Phase 1's IPOPT log is <log stem>_phase1<suffix>."""
+    if p.model.actuator != "thermal":
+        tr = build(p, T_guess, eigenaxis=eig, t_min_s=t_min, guess=guess)
+        return _start(p, tr, log_file, what, stage, progress)
+    lf1 = (
+        None if log_file is None else log_file.with_name(f"{log_file.stem}_phase1{log_file.suffix}")
+    )
+    tr = build(p, T_guess, eigenaxis=eig, t_min_s=t_min, guess=guess, quiescent=False)
+    first = _start(p, tr, lf1, what, f"{stage}, phase 1 (net torque)", progress)
+    if not first.ok:
+        return first
+    tr = build(p, first.T, eigenaxis=eig, t_min_s=t_min, guess=(first.X, first.U))
+    second = _start(p, tr, log_file, what, f"{stage}, phase 2 (quiescent)", progress)
+    return replace(
+        second, wall=first.wall + second.wall, iterations=first.iterations + second.iterations
+    )
+
+
+def _best_start(starts: list[Start]) -> Start:
+    """The usable start of the smallest objective (minimum time: the shortest), else the first."""
+    usable = [s for s in starts if s.ok]
+    return min(usable, key=lambda s: s.objective) if usable else starts[0]
+
+
 def solve_ocp(
     p: OcpProblem,
     *,
     eigenaxis: bool | None = None,
     log_file: Path | None = None,
     diagnose: bool = True,
+    progress: Callable[[SolveProgress], None] | None = None,
 ) -> OcpResult:
-    """Solve p; re-simulate the optimal currents on the plant; diagnose if it fails."""
+    """Solve p; re-simulate the optimal currents on the plant; diagnose if it fails.
+
+    A free slew is solved from a guess off the eigenaxis (symmetry_breaking_guess), and once
+    more about the other perpendicular axis when that plan lies on the eigenaxis; the better
+    is kept (OcpResult.starts). progress, if given, is called at every IPOPT iteration.
+    """
     check_problem(p)
     if is_null_maneuver(p):
         return _result_without_solve(
@@ -234,28 +388,37 @@ def solve_ocp(
         )
         binding = f"binding limit: final time <= {allowed:g} s (needs at least {more:.4g} % more)"
         return replace(res, diagnosis=(short, binding))
+    note = time_budget_note(p, bound)
     eig = p.eigenaxis if eigenaxis is None else eigenaxis
     T_guess = p.final_time_s or time_guess_s(p)
-    tr = build(p, T_guess, eigenaxis=eig, t_min_s=None if bound is None else bound.lower_s)
-    sol, wall, stats = _run(p, tr, log_file)
-    status_txt = str(stats.get("return_status", ""))
-    status = status_from_ipopt(status_txt)
-    if status.usable and (sol is None or not stats.get("success", False)):
-        status = SolveStatus.FAILED  # CasADi did not accept the point
-    ok = status.usable
-    iters = int(stats.get("iter_count", 0))
-    if status_txt == "Not_Started":
-        return _result_without_solve(
-            p,
-            SolveStatus.FAILED,
-            float("nan"),
-            f"IPOPT did not start: {stats['error']}",
-            status_txt,
-        )
-    val = sol.value if ok and sol is not None else tr.opti.debug.value
-    T = float(val(tr.T))
-    X = np.asarray(val(tr.X)).T
-    U = np.asarray(val(tr.U)).T.reshape(p.intervals, p.model.nu)
+    t_min = None if bound is None else bound.lower_s
+    free_slew = p.maneuver == "slew" and not eig
+    axes = perpendicular_axes(p) if free_slew else ()
+    starts: list[Start] = []
+    for k, axis in enumerate(axes or (None,)):
+        # a free slew starts off the eigenaxis (its symmetric guess can be a stationary point);
+        # a second start, about the other perpendicular axis, when the first ends on the
+        # eigenaxis anyway: the better of the two is kept
+        if k and not (starts[0].ok and starts[0].off_eigenaxis_rad < ON_EIGENAXIS_RAD):
+            break
+        guess = None if axis is None else symmetry_breaking_guess(p, T_guess, p.intervals, axis)
+        what = "eigenaxis" if axis is None else f"off-eigenaxis about {np.round(axis, 4).tolist()}"
+        stage = ("eigenaxis" if eig else "solve") + (f", start {k + 1}" if axes else "")
+        lf = log_file if (k == 0 or log_file is None) else _start_log(log_file, k)
+        starts.append(_two_phase(p, T_guess, eig, t_min, guess, lf, what, stage, progress))
+        if starts[0].status_txt == "Not_Started":
+            return _result_without_solve(
+                p,
+                SolveStatus.FAILED,
+                float("nan"),
+                f"IPOPT did not start: {starts[0].stats['error']}",
+                starts[0].status_txt,
+            )
+    best = _best_start(starts)
+    status, status_txt, ok = best.status, best.status_txt, best.ok
+    wall = sum(s.wall for s in starts)
+    iters = sum(s.iterations for s in starts)
+    T, X, U = best.T, best.X, best.U
     t = np.linspace(0.0, T, p.intervals + 1)
     resim, resim_error = Resimulation(), None
     if ok:
@@ -290,27 +453,109 @@ def solve_ocp(
         resim=resim,
         diagnosis=diagnosis,
         solver_status=status_txt,
+        starts=tuple({**st.to_dict(), "kept": st is best} for st in starts) if axes else (),
+        notes=() if note is None else (note,),
     )
 
 
-def compare_eigenaxis(p: OcpProblem, res: OcpResult, log_file: Path | None = None) -> OcpResult:
-    """res with the eigenaxis-constrained solve of the same slew beside it (not for T = 0)."""
+NO_BETTER_THAN_EIGENAXIS = 1e-3
+"""The free plan is "no better than the eigenaxis" when T_eigenaxis / T_free < 1 + this."""
+
+
+def compare_eigenaxis(
+    p: OcpProblem,
+    res: OcpResult,
+    log_file: Path | None = None,
+    progress: Callable[[SolveProgress], None] | None = None,
+) -> OcpResult:
+    """res with the eigenaxis-constrained solve of the same slew beside it (not for T = 0).
+
+    When the free plan is no faster than the eigenaxis one (ratio < 1 + NO_BETTER_THAN_EIGENAXIS)
+    a note in the diagnosis says so: the free optimum may be a stationary point on the eigenaxis.
+    """
     if not res.final_time_s > 0:
         return res  # a null manoeuvre: nothing to compare
-    eig = solve_ocp(p, eigenaxis=True, log_file=log_file, diagnose=False)
+    eig = solve_ocp(p, eigenaxis=True, log_file=log_file, diagnose=False, progress=progress)
+    ratio = eig.final_time_s / res.final_time_s
+    diagnosis = res.diagnosis
+    if eig.status.usable and ratio < 1 + NO_BETTER_THAN_EIGENAXIS:
+        diagnosis = (
+            *diagnosis,
+            f"eigenaxis comparison: the free plan ({res.final_time_s:.4g} s) is no better than "
+            f"the eigenaxis manoeuvre ({eig.final_time_s:.4g} s, ratio {ratio:.4f}): it may be "
+            "the eigenaxis stationary point rather than the optimum (try another initial guess "
+            "or more intervals)",
+        )
     return replace(
         res,
-        eigenaxis=EigenaxisComparison(
-            eig.status,
-            eig.final_time_s,
-            eig.solve_time_s,
-            eig.final_time_s / res.final_time_s,
-        ),
+        eigenaxis=EigenaxisComparison(eig.status, eig.final_time_s, eig.solve_time_s, ratio),
+        diagnosis=diagnosis,
     )
 
 
-def resimulate(p: OcpProblem, T: float, U: np.ndarray) -> Resimulation:
-    """Fly the optimal command on the plant (CVODES) at resim_substeps per interval."""
+POST_COAST_S = 300.0
+"""Coast flown after the final time with the currents off (zero torque for the ideal actuator),
+s: a plan that really ends at rest (every pair's dT = 0) neither drifts nor changes its rate."""
+POST_COAST_STEP_S = 5.0
+"""Sample interval of that coast, s."""
+
+
+def rotation_angle_rad(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """Angle of the rotation from q_ref to q (sign-invariant, accurate at 0 and 180 deg), rad.
+
+    2 atan2(|vec(q_ref* (x) q)|, |scalar(q_ref* (x) q)|); q and q_ref (..., 4), scalar first.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    qr = np.broadcast_to(np.asarray(q_ref, dtype=float), q.shape)
+    r0, rv = qr[:, 0], -qr[:, 1:]
+    q0, qv = q[:, 0], q[:, 1:]
+    vec = r0[:, None] * qv + q0[:, None] * rv + np.cross(rv, qv)
+    sca = r0 * q0 - np.sum(rv * qv, axis=1)
+    return 2.0 * np.arctan2(np.linalg.norm(vec, axis=1), np.abs(sca))
+
+
+def coast_after(
+    p: OcpProblem, plant: Plant, xf: np.ndarray, coast_s: float = POST_COAST_S
+) -> tuple[Trajectory, float, float]:
+    """Fly coast_s seconds from xf with the currents off; (coast, drift arcsec, rate rad/s).
+
+    The drift is the largest rotation angle over the coast between the attitude flown and the
+    one of a body turning at exactly the target rate from the attitude at the final time
+    (q(T) (x) exp(w_target t); for a slew: q(T) itself), in arcsec; the rate is the largest
+    |w(t) - w_target| over the coast, rad/s. Disturbance torques act during the coast.
+    """
+    from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
+
+    lay = p.model.layout
+    n = max(1, int(np.ceil(coast_s / POST_COAST_STEP_S)))
+    h = coast_s / n
+    X = np.empty((n + 1, xf.size))
+    X[0] = xf
+    u0 = np.zeros(p.model.nu)
+    for j in range(n):
+        X[j + 1], _ = plant.step(X[j], u0, dt_s=h)
+    t = np.arange(n + 1) * h
+    wt = np.asarray(p.w_target_radps, dtype=float)
+    rate = float(np.linalg.norm(wt))
+    q_end = lay.quaternion(xf)
+    ref = np.array(
+        [
+            quat_multiply(q_end, quat_from_axis_angle(wt, rate * tk)) if rate > 0 else q_end
+            for tk in t
+        ]
+    )
+    drift = rotation_angle_rad(X[:, lay.q], ref) * ARCSEC_PER_RAD
+    w_err = np.linalg.norm(X[:, lay.w] - wt[None, :], axis=1)
+    coast = Trajectory(t, X, np.zeros((n, p.model.nu)))
+    coast.outputs = plant.sample_outputs(X, coast.u)
+    return coast, float(drift.max()), float(w_err.max())
+
+
+def resimulate(
+    p: OcpProblem, T: float, U: np.ndarray, coast_s: float = POST_COAST_S
+) -> Resimulation:
+    """Fly the optimal command on the plant (CVODES) at resim_substeps per interval, then
+    coast_s seconds with the currents off (coast_after; 0: no coast)."""
     N, S = p.intervals, p.resim_substeps
     plant = Plant(p.model, p.params, dt_s=T / N / S, quadratures=True)
     Uf = np.repeat(U, S, axis=0)
@@ -339,6 +584,9 @@ def resimulate(p: OcpProblem, T: float, U: np.ndarray) -> Resimulation:
     if p.maneuver == "spinup":
         w_t = np.linalg.norm(p.w_target_radps)
         rel = float(np.linalg.norm(lay.rate_radps(xf)) / w_t - 1)
+    coast, drift, w_coast = None, None, None
+    if coast_s > 0:
+        coast, drift, w_coast = coast_after(p, plant, xf, coast_s)
     return Resimulation(
         final_attitude_error_arcsec=att,
         final_rate_error_radps=rate_err,
@@ -347,7 +595,11 @@ def resimulate(p: OcpProblem, T: float, U: np.ndarray) -> Resimulation:
         final_rate_radps=lay.rate_radps(xf).tolist(),
         samples=int(len(traj.t_s)),
         final_rate_rel_error=rel,
+        post_coast_s=float(coast_s) if coast_s > 0 else None,
+        post_coast_drift_arcsec=drift,
+        post_coast_rate_radps=w_coast,
         trajectory=traj,
+        coast=coast,
     )
 
 
@@ -393,22 +645,58 @@ def diagnose_limits(p: OcpProblem, T_guess: float) -> list[str]:
     return msgs
 
 
+def summary_extras(prob: OcpProblem) -> dict:
+    """summary.json's "limits" (in force, with where each came from) and "provenance" of an
+    OCP (problem file over spacecraft file over the one default; docs/keys.md); empty for a
+    problem built without a file (source "")."""
+    from radopt.provenance import provenance
+    from radopt.scenario import file_limits_report
+
+    if not prob.source:
+        return {}
+    path = prob.source
+
+    L = prob.limits
+    values: dict = {
+        "dT_max_K": L.dT_max_K,
+        "power_max_W": L.power_max_W,
+        "current_max_A": L.current_max_A,
+        "knudsen": list(L.knudsen),
+        "margin": L.margin,
+    }
+    if prob.model.actuator == "ideal":
+        values["torque_max_Nm"] = L.torque_max_Nm
+    defaults = {
+        "knudsen": "the transitional regime",
+        "margin": "0.5 %",
+        "torque_max_Nm": "the spacecraft's pure-axis authority at dT_max_K (radopt geometry)",
+    }
+    sc_file = prob.spacecraft.source or None
+    return {
+        "limits": file_limits_report(path, prob.spacecraft, values, defaults),
+        "provenance": provenance([path, sc_file], None),
+    }
+
+
 def write_outputs(p: OcpProblem, res: OcpResult, out_dir: str | Path) -> list[Path]:
     """summary.json, plan and re-simulation (npz, CSV) and plots in out_dir."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    summary = res.to_dict()
+    summary = {**res.to_dict(), **summary_extras(p)}
     write_json(out / "summary.json", summary)
     paths.append(out / "summary.json")
     np.savez(out / "plan.npz", t_s=res.t_s, x=res.x, u=res.u)
-    header = "t_s," + ",".join(f"u{i}" for i in range(res.u.shape[1]))
+    # units in the names (t_s, I_03_A, ...; radopt.dynamics.layout), 9 significant digits;
+    # the file is a schedule_csv an open-loop problem can fly
+    header = ",".join(["t_s", *p.model.control_layout.column_names()])
     np.savetxt(
         out / "plan_controls.csv",
         np.column_stack([res.t_s[:-1], res.u]),
         delimiter=",",
         header=header,
         comments="",
+        fmt="%.9g",
     )
     paths += [out / "plan.npz", out / "plan_controls.csv"]
     traj = res.resim.trajectory

@@ -147,6 +147,61 @@ def eigenaxis_guess(p: OcpProblem, T: float, N: int) -> tuple[np.ndarray, np.nda
     return X, np.zeros((N, m.nu))
 
 
+SYMMETRY_BREAK_SHARE = 0.2
+"""Amplitude of the off-eigenaxis bump of the symmetry-breaking slew guess, as a share of the
+slew angle (rad/rad): 36 deg off the eigenaxis at mid-slew for a 180 deg slew."""
+
+
+def perpendicular_axes(p: OcpProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit axes perpendicular to a slew's eigenaxis e (body frame at q0): the one of the
+    smallest inertia in the plane normal to e first (the cheaper way off the eigenaxis)."""
+    e = p.rotation_axis_body
+    a = np.cross(e, [1.0, 0.0, 0.0] if abs(e[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(e, a)
+    E = np.column_stack([a, b])
+    J = E.T @ p.params.inertia_kgm2 @ E  # inertia in the plane normal to e (2 x 2)
+    _, vec = np.linalg.eigh(0.5 * (J + J.T))
+    return E @ vec[:, 0], E @ vec[:, 1]
+
+
+def symmetry_breaking_guess(
+    p: OcpProblem, T: float, N: int, axis: np.ndarray, share: float = SYMMETRY_BREAK_SHARE
+) -> tuple[np.ndarray, np.ndarray]:
+    """The eigenaxis guess turned off the eigenaxis: q_k = q_eig,k (x) exp(axis d sin(pi t/T)),
+    with d = share * slew angle (rad), rates unchanged, zero controls.
+
+    From the exact eigenaxis guess a slew about a principal axis of a symmetric spacecraft
+    starts on a stationary point of the NLP (every off-axis gradient is zero by symmetry) and
+    IPOPT can end there: 229.7 s for the 3U's 180 deg x-slew where 194 s exists. This guess has
+    no such symmetry. Spin-ups (no slew angle) get the eigenaxis guess.
+    """
+    X, U = eigenaxis_guess(p, T, N)
+    if p.maneuver != "slew":
+        return X, U
+    lay = p.model.layout
+    d = share * p.rotation_angle_rad
+    tau = np.linspace(0.0, 1.0, N + 1)
+    for k in range(N + 1):
+        bump = quat_from_axis_angle(axis, d * np.sin(np.pi * tau[k]))
+        X[k, lay.q] = quat_multiply(X[k, lay.q], bump)
+    return X, U
+
+
+def off_eigenaxis_rad(p: OcpProblem, X: np.ndarray) -> float:
+    """Largest angle between the plan's attitudes (N+1, nx) and the slew's eigenaxis path, rad:
+    2 asin of the part of vec(q0* (x) q_k) normal to the eigenaxis (0 on the eigenaxis)."""
+    lay = p.model.layout
+    e = p.rotation_axis_body
+    q0c = p.q0 * np.array([1.0, -1.0, -1.0, -1.0])
+    worst = 0.0
+    for x in X:
+        v = quat_multiply(q0c, lay.quaternion(x))[1:]
+        off = np.linalg.norm(v - np.dot(v, e) * e)
+        worst = max(worst, 2.0 * float(np.arcsin(min(1.0, off))))
+    return worst
+
+
 @dataclass
 class Transcription:
     """The built NLP (CasADi Opti) and handles to its variables."""
@@ -240,6 +295,7 @@ def build(
     elastic: bool = False,
     guess: tuple[np.ndarray, np.ndarray] | None = None,
     t_min_s: float | None = None,
+    quiescent: bool = True,
 ) -> Transcription:
     """Build the NLP. elastic adds one relative slack per limit group (for the diagnosis).
 
@@ -332,9 +388,16 @@ def build(
     w_scale = sc.x_sc[m.layout.w][0]
     opti.subject_to((m.layout.rate_radps(xN) - ca.DM(p.w_target_radps)) / w_scale == 0)
     if thermal:
-        y = m.outputs(xN, ca.DM.zeros(m.nu), pv)
-        tau_scale = axis_authority_Nm(p, np.array([0.0, 0.0, 1.0]))
-        opti.subject_to(y[m.output_names.index("torque_Nm")] / tau_scale == 0)
+        # the actuator ends quiescent: every pair's dT = 0 (not only the net torque, which a
+        # null-space mix of dT != 0 gives at one instant and loses as the pairs relax). The two
+        # vanes of a pair are identical, so with the currents off T_a = T_b stays T_a = T_b
+        # (the swap a <-> b is a symmetry at I = 0): no torque ever after (docs/ocp.md).
+        if quiescent:
+            opti.subject_to(m.layout.dT_K(xN) / lim.dT_max_K == 0)
+        else:  # only the net torque at the final instant (the warm-up phase, see solve_ocp)
+            y = m.outputs(xN, ca.DM.zeros(m.nu), pv)
+            tau_scale = axis_authority_Nm(p, np.array([0.0, 0.0, 1.0]))
+            opti.subject_to(y[m.output_names.index("torque_Nm")] / tau_scale == 0)
     if eigenaxis and p.maneuver == "slew":
         e = p.rotation_axis_body
         e1 = np.cross(e, [1.0, 0, 0] if abs(e[0]) < 0.9 else [0, 1.0, 0])

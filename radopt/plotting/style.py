@@ -27,10 +27,17 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, size=(7.0, 4.5), **kw):
     return fig, (axes[0, 0] if nrows * ncols == 1 else axes)
 
 
-def save_figure(fig, path: str | Path) -> Path:
-    """Save as PNG (150 dpi), creating the folder if needed; return the path."""
+def save_figure(fig, path: str | Path, *, dpi: int = 150) -> Path:
+    """Save as PNG (150 dpi), creating the folder if needed; return the path.
+
+    A figure title (suptitle) gets its own strip above the axes.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    if fig.get_suptitle():
+        inch = 0.45 / fig.get_figheight()  # the title's strip: 0.45 in
+        fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - inch))
+    else:
+        fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
     return path

@@ -22,7 +22,7 @@ PROBLEMS_DIR = Path(__file__).resolve().parent
 DEFAULT_SPACECRAFT_REF = "spacecraft/cubesat_3u.toml"
 """Spacecraft a problem file uses when its [problem] table names none (relative path)."""
 
-KINDS = ("spacecraft", "ocp", "scenario", "open-loop", "design")
+KINDS = ("spacecraft", "ocp", "scenario", "open-loop", "design", "campaign")
 """Kinds of problem file, in listing order: which loader reads them."""
 
 # The table that marks each kind (what its loader requires), tested in this order.
@@ -50,6 +50,8 @@ class ProblemInfo:
 
 def _kind(data: dict) -> str:
     if "problem" not in data:
+        if "campaign" in data:
+            return "campaign"  # radopt.campaign.load_campaign: [campaign] names its scenario
         if "design" in data:
             return "design"  # radopt.design.load_design: [design] names its spacecraft
         return "spacecraft" if "spacecraft" in data else "unknown"
@@ -106,8 +108,10 @@ def _lookup(name: str, kind: str | None) -> ProblemInfo:
     what = f"{kind} file" if kind else "file"
     names = ", ".join(wanted) or "none"
     if stem in every and stem not in wanted:
+        use = _KIND_USE.get(every[stem].kind)
+        hint = f" (this is {use[0]}: {use[1]})" if use else ""
         raise InputError(
-            f"{name!r} is a shipped {every[stem].kind} file, not a {kind} file; "
+            f"{name!r} is a shipped {every[stem].kind} file, not a {kind} file{hint}; "
             f"shipped {what}s: {names}"
         )
     if stem not in wanted:
@@ -125,10 +129,36 @@ def resolve_problem(name_or_path: str | Path, *, kind: str | None = None) -> Pat
     """
     path = Path(name_or_path)
     if path.is_file():
+        _check_kind(path, kind)
         return path
     if path.parent != Path(".") or path.suffix not in ("", ".toml"):
         raise InputError(f"{path}: file not found")
     return _lookup(path.name, kind).path
+
+
+_KIND_USE = {
+    "spacecraft": ("a spacecraft file", "pass it as --spacecraft or name it in [problem]"),
+    "ocp": ("a slew / spin-up optimisation problem", "use radopt solve"),
+    "scenario": ("a closed-loop scenario", "use radopt mpc (or compare-controllers)"),
+    "open-loop": ("an open-loop command schedule", "use radopt simulate"),
+    "design": ("an actuator design problem", "use radopt design"),
+    "campaign": ("a Monte Carlo campaign", "use radopt campaign"),
+}
+
+
+def _check_kind(path: Path, kind: str | None) -> None:
+    """Raise InputError naming the command that reads path when it is a file of another kind
+    than the one wanted (a file that cannot be read or classified is left to its loader)."""
+    if kind is None:
+        return
+    try:
+        found = _kind(tomllib.loads(path.read_text(encoding="utf-8")))
+    except (OSError, UnicodeError, tomllib.TOMLDecodeError):
+        return
+    if found == kind or found not in _KIND_USE or kind not in _KIND_USE:
+        return
+    what, use = _KIND_USE[found]
+    raise InputError(f"{path.name}: this is {what}, not {_KIND_USE[kind][0]}: {use}")
 
 
 def _spacecraft_ref(info: ProblemInfo) -> Path | None:
@@ -154,6 +184,13 @@ def copy_problem(name: str, dest_dir: str | Path, *, overwrite: bool = False) ->
     info = _lookup(name, None)
     dest = Path(dest_dir)
     sources = [info.path]
+    if info.kind == "campaign":  # the campaign's scenario, then the scenario's spacecraft
+        data, _ = _read(info.path)
+        scen = (PROBLEMS_DIR / str(data.get("campaign", {}).get("scenario", ""))).resolve()
+        if not scen.is_file() or not scen.is_relative_to(PROBLEMS_DIR):
+            raise InputError(f"{info.path.name}: campaign.scenario is not a shipped file")
+        info = _lookup(scen.stem, "scenario")
+        sources.append(info.path)
     ref = _spacecraft_ref(info)
     if ref is not None:
         sources.append(ref)

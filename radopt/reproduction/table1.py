@@ -22,6 +22,9 @@ DESIGN_ARM_M = 0.05
 PAIRS_PER_ACTUATOR = 4
 STANDARD_T_K = 273.0
 STANDARD_P_PA = 101_325.0
+REPRODUCED_TOLERANCE = 0.01
+"""A column is REPRODUCED when every gas is within this relative difference of the paper (1 %;
+at the paper's 293.15 K the pressures are within 0.50 %, at 250 K they are 15.1 % off)."""
 
 
 @dataclass(frozen=True)
@@ -57,11 +60,24 @@ class Table1Reproduction:
     rows: tuple[Table1Row, ...]
     notes: tuple[str, ...] = field(default_factory=tuple)
 
+    @property
+    def worst_pressure_rel_diff(self) -> float:
+        """Largest |relative difference| of the pressure column from the paper's."""
+        return max(abs(r.pressure_rel_diff) for r in self.rows)
+
+    @property
+    def pressure_reproduced(self) -> bool:
+        """Pressure column within REPRODUCED_TOLERANCE of the paper for every gas."""
+        return self.worst_pressure_rel_diff <= REPRODUCED_TOLERANCE
+
     def to_dict(self) -> dict:
         """JSON-ready dictionary (keys are a public interface)."""
         d = asdict(self)
         d["rows"] = [asdict(r) for r in self.rows]
         d["notes"] = list(self.notes)
+        d["reproduced_tolerance"] = REPRODUCED_TOLERANCE
+        d["pressure_column_reproduced"] = self.pressure_reproduced
+        d["worst_pressure_rel_diff"] = self.worst_pressure_rel_diff
         return d
 
 
@@ -124,9 +140,22 @@ def _notes(rows: tuple[Table1Row, ...], T: float, design_force: float) -> list[s
         "Mean free path uses the hard-sphere form k*T/(sqrt(2)*pi*d_m**2*p). The paper's "
         "eq. (7) prints k*T/(sqrt(2)*P_gas*sigma), correct only if sigma is the collision "
         "cross-section pi*d_m**2; Table 1 calls sigma a diameter, so the diameter form is used.",
-        f"Pressure column REPRODUCED: the pressures giving lambda = 1 mm at T = {T:g} K are "
+        (
+            "Pressure column REPRODUCED"
+            if worst_p <= REPRODUCED_TOLERANCE
+            else "Pressure column NOT REPRODUCED at this temperature"
+        )
+        + f": the pressures giving lambda = 1 mm at T = {T:g} K are "
         + fmt(f"{r.gas} {r.pressure_for_lambda_1mm_Pa:.3f} Pa" for r in rows)
-        + f" against the paper's 13.52, 7.56, 6.87 Pa (worst {100 * worst_p:.2f} %).",
+        + f" against the paper's 13.52, 7.56, 6.87 Pa (worst {100 * worst_p:.2f} %, "
+        + ("within" if worst_p <= REPRODUCED_TOLERANCE else "beyond")
+        + f" the {100 * REPRODUCED_TOLERANCE:g} % threshold"
+        + (
+            ""
+            if worst_p <= REPRODUCED_TOLERANCE
+            else "; the paper's pressures are those of T = 293 K"
+        )
+        + ").",
         "Lambda column NOT REPRODUCED as a mean free path: at the listed pressures lambda is "
         + fmt(f"{r.gas} {1e3 * r.mean_free_path_at_paper_pressure_m:.4f} mm" for r in rows)
         + ", not hundreds of nanometres. Its ratios follow 1/d_m**2, and it matches "

@@ -13,6 +13,7 @@ import numpy as np
 from radopt.config import Key, read_toml
 from radopt.config import TomlReader as _Reader
 from radopt.errors import InputError
+from radopt.log import logger
 from radopt.physics.gas import Gas, get_gas
 from radopt.physics.ted import TedParams
 from radopt.problems import DEFAULT_SPACECRAFT_REF, PROBLEMS_DIR, resolve_problem
@@ -260,6 +261,41 @@ def _check_teds_hold(lim: _Reader, pairs: list[VanePair], dT_max_K: float, sink_
             )
 
 
+def _index_ranges(idx: list[int]) -> str:
+    """[0, 1, 2, 5] -> "0-2, 5"."""
+    out, start = [], None
+    for k, i in enumerate(idx):
+        if start is None:
+            start = i
+        if k + 1 == len(idx) or idx[k + 1] != i + 1:
+            out.append(f"{start}" if start == i else f"{start}-{i}")
+            start = None
+    return ", ".join(out)
+
+
+def knudsen_warnings(pairs, sink_K: float, fname: str = "spacecraft") -> list[str]:
+    """One message per fill pressure whose Knudsen number lies outside the band in which the
+    force model is valid (the transitional regime, radopt.physics.knudsen.PAPER_BOUNDS).
+
+    The force model (paper eqs. 1-3) holds for 0.001 <= Kn <= 10; outside it the computed
+    forces are extrapolations (the model is not refused: a design study may go there)."""
+    from radopt.physics.knudsen import PAPER_BOUNDS
+
+    lo, hi = PAPER_BOUNDS.kn_low, PAPER_BOUNDS.kn_high
+    groups: dict[tuple[str, float, float], list[int]] = {}
+    for p in pairs:
+        kn = float(p.design(sink_K).knudsen)
+        if not lo <= kn <= hi:
+            groups.setdefault((p.gas.symbol, float(p.pressure_Pa), kn), []).append(p.index)
+    return [
+        f"{fname}: pressure_Pa = {pr:g} Pa of {gas} (pair{'s' if len(idx) > 1 else ''} "
+        f"{_index_ranges(idx)}) gives Kn = {kn:.3g} at {sink_K:g} K, outside the force "
+        f"model's valid Knudsen band [{lo:g}, {hi:g}] (transitional regime); its forces are "
+        "extrapolated"
+        for (gas, pr, kn), idx in groups.items()
+    ]
+
+
 def load_spacecraft(path: str | Path | None = None) -> Spacecraft:
     """Load and validate a spacecraft TOML file or shipped name (default: cubesat_3u)."""
     path = Path(path) if path is not None else DEFAULT_SPACECRAFT
@@ -339,6 +375,7 @@ def spacecraft_from_dict(data: dict, *, fname: str = "<dict>", source: str = "")
         dT_max_K=lim.key(KEYS, "limits.dT_max_K"),
         power_max_W=lim.key(KEYS, "limits.power_max_W"),
         current_max_A=lim.key(KEYS, "limits.current_max_A", rating),
+        sources=tuple((k, f"spacecraft file {fname}") for k in sorted(_LIMITS_KEYS) if lim.has(k)),
     )
     if limits.current_max_A is not None and limits.current_max_A > rating:
         raise lim.fail(
@@ -346,6 +383,8 @@ def spacecraft_from_dict(data: dict, *, fname: str = "<dict>", source: str = "")
             f"{limits.current_max_A!r} A exceeds the weakest TED's rating {rating:g} A",
         )
     _check_teds_hold(lim, pairs, limits.dT_max_K, sink_K)
+    for msg in knudsen_warnings(pairs, sink_K, fname):
+        logger.warning("%s", msg)
     return Spacecraft(
         name=body.string("name", Path(fname).stem),
         mass_kg=body.key(KEYS, "spacecraft.mass_kg"),

@@ -89,11 +89,27 @@ class Limits:
     """Operating limits of the actuators: per-pair |dT| (K), total TED power (W), TED current (A).
 
     current_max_A None means the TEDs' own ratings (Spacecraft.current_max_A resolves it).
+    sources names where each value came from, as (key, source) pairs: "spacecraft file
+    <name>" when the file's [limits] sets it, else the default's derivation (LIMIT_DEFAULTS).
     """
 
     dT_max_K: float = 2.0
     power_max_W: float = 0.05
     current_max_A: float | None = None
+    sources: tuple[tuple[str, str], ...] = ()
+
+    def source(self, key: str) -> str:
+        """Where the value of key came from ("default ..." when nothing says)."""
+        return dict(self.sources).get(key, f"default ({LIMIT_DEFAULTS[key]})")
+
+
+LIMIT_DEFAULTS = {
+    "dT_max_K": "2 K: the force model's validity, paper section 6",
+    "power_max_W": "0.05 W: the 3U's TED power budget",
+    "current_max_A": "the weakest TED's current rating",
+    "torque_max_Nm": "the spacecraft's pure-axis torque authority at dT_max",
+}
+"""How each limit's default is set when no file gives it (one default per limit; docs/keys.md)."""
 
 
 @dataclass(frozen=True)

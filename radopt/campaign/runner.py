@@ -1,0 +1,372 @@
+"""Run a campaign on Dask: a LocalCluster by default, any scheduler when given.
+
+Runs are Dask tasks (``radopt.campaign.worker.run_row``); rows stream into DIR/runs.parquet
+as they finish, with one event per run in DIR/campaign.log (JSON lines). ``resume`` skips the
+runs already in the table. Afterwards the worst runs are re-flown with full logs
+(DIR/worst/run_NNNNN/), failed runs' errors are written to DIR/failed/, and the statistics,
+requirements and plots go to DIR/summary.json and DIR/figures/.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from radopt.campaign.spec import CampaignSpec
+from radopt.errors import InputError, RadoptError
+from radopt.jsonio import write_json
+from radopt.log import logger
+
+SPEC_NAME = "campaign.json"
+LOG_NAME = "campaign.log"
+FAILED_LOGS_MAX = 10
+"""Most runs whose plant failed that are re-flown with full logs (DIR/failed/run_NNNNN/)."""
+WRITE_EVERY_S = 1.0
+"""Most seconds between two rewrites of the table while runs finish."""
+
+
+@dataclass(frozen=True)
+class CampaignResult:
+    """The report (the --json output), where it was written, and the rows by run id."""
+
+    report: dict
+    out_dir: Path
+    rows: dict
+
+
+def _worker_env() -> dict[str, str]:
+    return {
+        "OMP_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
+        "NUMBA_NUM_THREADS": "1",
+    }
+
+
+def open_client(workers: int | None = None, scheduler: str | None = None):
+    """(client, cluster or None): a LocalCluster of single-threaded worker processes (one per
+    core unless workers), or a client of the scheduler at an address (tcp://host:port) or in
+    a scheduler file (``dask scheduler --scheduler-file F``)."""
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        if Path(scheduler).is_file():
+            return Client(scheduler_file=scheduler, timeout="20s"), None
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(f"--scheduler: cannot reach {scheduler!r}: {exc}") from None
+    n = workers or os.cpu_count() or 1
+    if not (isinstance(n, int) and 1 <= n <= 512):
+        raise InputError(f"--workers: must be a whole number in 1 .. 512, got {workers!r}")
+    env = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **_worker_env()}
+    # Dask's default MALLOC_TRIM_THRESHOLD_ = 64 KiB makes glibc hand memory back to the OS
+    # on nearly every free: with it, the same runs flown in a plain process took 15-20 %
+    # longer (CasADi allocates and frees often). glibc's own policy instead.
+    env.pop("MALLOC_TRIM_THRESHOLD_", None)
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=40,  # logging.ERROR: the workers' chatter stays out of the terminal
+        )
+    return Client(cluster), cluster
+
+
+def _prepare(spec: CampaignSpec, out: Path, resume: bool) -> dict[int, dict]:
+    from radopt.campaign.table import TABLE_NAME, read_rows
+
+    spec_file = out / SPEC_NAME
+    fp = spec.fingerprint()
+    if spec_file.is_file():
+        old = json.loads(spec_file.read_text())
+        if not resume:
+            raise InputError(
+                f"{out}: holds a campaign already ({SPEC_NAME}); pass --resume to continue "
+                f"it or choose another --out"
+            )
+        if old.get("fingerprint") != fp:
+            raise InputError(
+                f"{out}: --resume needs the same campaign: its scenario, controller, seed, "
+                f"duration or dispersions differ from {SPEC_NAME} (only runs may change)"
+            )
+    elif resume:
+        logger.warning("%s: nothing to resume (no %s); starting the campaign", out, SPEC_NAME)
+    from radopt.provenance import provenance
+
+    write_json(
+        spec_file,
+        {
+            "fingerprint": fp,
+            "spec": spec.to_json(),
+            "provenance": provenance(list(spec.input_files), spec.seed),
+        },
+    )
+    return read_rows(out / TABLE_NAME) if resume else {}
+
+
+def _error_row(spec: CampaignSpec, run_id: int, exc: BaseException) -> dict:
+    from radopt.campaign.draws import run_seed
+
+    return {
+        "run_id": run_id,
+        "seed": run_seed(spec, run_id),
+        "status": "error",
+        "error": f"{type(exc).__name__}: {exc} (the task did not return: lost worker?)",
+    }
+
+
+def run_campaign(
+    spec: CampaignSpec,
+    out_dir: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    plots: bool = True,
+    client=None,
+) -> CampaignResult:
+    """Fly every run of the campaign on Dask and write its table, logs, report and plots.
+
+    workers: local worker processes (default one per core); scheduler: run on that Dask
+    scheduler instead (address or scheduler file); client: an existing
+    dask.distributed.Client to use (left open). resume: skip the runs already in
+    out_dir/runs.parquet (the campaign must be the same, runs excepted).
+    """
+    from radopt.campaign.apply import dispersion_columns, validate_draws
+    from radopt.campaign.table import TABLE_NAME, columns, read_rows, write_table
+    from radopt.outdir import locked_out_dir
+
+    out = Path(out_dir)
+    t_start = time.perf_counter()
+    with locked_out_dir(out):
+        rows = _prepare(spec, out, resume)
+        todo = [i for i in range(spec.runs) if i not in rows]
+        validate_draws(spec, todo)
+        cols = columns(dispersion_columns(spec))
+        table = out / TABLE_NAME
+        logf = (out / LOG_NAME).open("a", buffering=1)
+        own = client is None
+        cluster = None
+        try:
+            _event(logf, "start", runs=spec.runs, todo=len(todo), resumed=len(rows))
+            if todo:
+                if client is None:
+                    client, cluster = open_client(workers, scheduler)
+                _event(logf, "cluster", scheduler=str(client.scheduler.address), workers=_n(client))
+                _run_all(spec, client, todo, rows, table, cols, logf, progress)
+            write_table(table, rows, cols)
+            rows = read_rows(table)  # every column in every row, as a reader sees them
+            worst = _worst(spec, rows)
+            # full logs: the worst runs, and the runs whose plant failed (a raised run's log
+            # is its traceback, in failed/)
+            logs = {i: out / "worst" / f"run_{i:05d}" for i in worst}
+            broken = [i for i in sorted(rows) if rows[i].get("status") == "plant_failed"]
+            logs.update({i: out / "failed" / f"run_{i:05d}" for i in broken[:FAILED_LOGS_MAX]})
+            if logs and client is None:
+                client, cluster = open_client(workers, scheduler)
+            mismatch = _replay_logged(spec, client, logs, rows, logf) if logs else []
+            _write_failed(out, rows)
+        except KeyboardInterrupt:
+            write_table(table, rows, cols)
+            _event(logf, "interrupted", done=len(rows))
+            raise
+        finally:
+            if client is not None and own:
+                client.close()
+            if cluster is not None:
+                cluster.close()
+            logf.close()
+        wall = time.perf_counter() - t_start
+        report = campaign_report(spec, rows, table, wall, n_new=len(todo))
+        report["worst_runs"] = worst
+        report["replay_mismatch"] = mismatch
+        if plots:
+            from radopt.campaign.plots import plot_campaign
+
+            report["figures"] = [str(p) for p in plot_campaign(spec, rows, out / "figures")]
+        write_json(out / "summary.json", report)
+    return CampaignResult(report, out, rows)
+
+
+def _n(client) -> int:
+    try:
+        return len(client.scheduler_info()["workers"])
+    except Exception:  # noqa: BLE001 - information only
+        return 0
+
+
+def _event(logf, kind: str, **kw: Any) -> None:
+    from radopt.jsonio import json_safe
+
+    logf.write(json.dumps(json_safe({"t": time.time(), "event": kind, **kw})) + "\n")
+
+
+def _run_all(spec, client, todo, rows, table, cols, logf, progress) -> None:
+    from dask.distributed import as_completed
+
+    from radopt.campaign.table import write_table
+    from radopt.campaign.worker import run_row
+
+    tag = spec.fingerprint()[:10]
+    futs = {
+        client.submit(run_row, spec, i, key=f"radopt-run-{tag}-{i}", pure=False, retries=1): i
+        for i in todo
+    }
+    bar = None
+    if progress:
+        import sys
+
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), desc=f"campaign {spec.name}", file=sys.stderr, disable=None)
+    last = time.monotonic()
+    try:
+        for fut in as_completed(futs):
+            i = futs[fut]
+            try:
+                row = fut.result()
+            except Exception as exc:  # noqa: BLE001 - the run is recorded as failed
+                row = _error_row(spec, i, exc)
+            rows[i] = row
+            _event(logf, "run", run_id=i, status=row.get("status"), wall_s=row.get("wall_s"))
+            if time.monotonic() - last >= WRITE_EVERY_S:
+                write_table(table, rows, cols)
+                last = time.monotonic()
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+        for f in futs:
+            f.cancel()
+
+
+def ranking_metric(spec: CampaignSpec) -> str:
+    """The metric runs are ranked by (worst first): the first requirement's, else pointing."""
+    return spec.requirements[0].metric if spec.requirements else "pointing_rms_arcsec"
+
+
+def _worst(spec: CampaignSpec, rows: dict) -> list[int]:
+    m = ranking_metric(spec)
+    ok = [(r[m], i) for i, r in rows.items() if r.get(m) is not None and math.isfinite(r[m])]
+    return [i for _, i in sorted(ok, reverse=True)[: spec.keep_worst]]
+
+
+def _replay_logged(spec, client, logs: dict[int, Path], rows, logf) -> list[dict]:
+    """Re-fly runs with full logs into their folders (run id -> folder); list any metric that
+    differs from the table (there should be none: a run is a function of its seed)."""
+    from radopt.campaign.metrics import TIMING, metrics_of
+    from radopt.campaign.worker import replay_files
+
+    futs = {client.submit(replay_files, spec, i, pure=False): i for i in logs}
+    mismatch = []
+    for fut, i in futs.items():
+        try:
+            files = fut.result()
+        except Exception as exc:  # noqa: BLE001 - the table stands; the logs are extra
+            logger.warning("campaign: replay of run %d failed: %s", i, exc)
+            continue
+        d = logs[i]
+        d.mkdir(parents=True, exist_ok=True)
+        for name, data in files.items():
+            (d / name).write_bytes(data)
+        summary = json.loads(files["summary.json"])
+        for k, v in metrics_of(summary).items():
+            if k not in TIMING and v != rows[i].get(k):
+                mismatch.append({"run_id": i, "metric": k, "table": rows[i].get(k), "replay": v})
+        _event(logf, "logged", run_id=i, dir=str(d))
+    return mismatch
+
+
+def _write_failed(out: Path, rows: dict) -> None:
+    from radopt.campaign.table import FAILED
+
+    for i, r in rows.items():
+        if r.get("status") in FAILED:
+            d = out / "failed"
+            d.mkdir(exist_ok=True)
+            (d / f"run_{i:05d}.txt").write_text(f"run {i} ({r.get('status')}):\n{r.get('error')}\n")
+
+
+def campaign_report(spec: CampaignSpec, rows: dict, table: Path, wall_s: float, n_new: int) -> dict:
+    """The --json report: counts, metric statistics, requirements, throughput."""
+    from radopt.campaign.metrics import METRICS, TIMING, requirement_value, statistics
+    from radopt.campaign.table import FAILED
+
+    runs = [rows[i] for i in sorted(rows)]
+    done = [r for r in runs if r.get("status") not in FAILED]
+    metrics = {m: statistics([r.get(m) for r in done]) for m in METRICS}
+    reqs = []
+    for q in spec.requirements:
+        v = requirement_value([r.get(q.metric) for r in runs], q.quantile)
+        reqs.append(
+            {
+                "metric": q.metric,
+                "max": q.max,
+                "quantile": q.quantile,
+                "value": v,
+                "passed": v is not None and v <= q.max,
+            }
+        )
+    return {
+        "runs": len(runs),
+        "completed": len(done),
+        "failed": len(runs) - len(done),
+        "results": str(table),
+        "metrics": {m: s for m, s in metrics.items() if m not in TIMING or s["mean"] is not None},
+        "requirements": reqs,
+        "wall_s": wall_s,
+        "runs_per_s": n_new / wall_s if wall_s > 0 else None,
+    }
+
+
+def replay(out_dir: str | Path, run_id: int, dest: str | Path | None = None) -> dict:
+    """Re-fly one run of a campaign exactly (same seed, same dispersed values) with full logs
+    and plots into dest (default DIR/replay/run_NNNNN); its metrics beside the table's row."""
+    from radopt.campaign.apply import applied_columns
+    from radopt.campaign.metrics import TIMING, metrics_of
+    from radopt.campaign.table import TABLE_NAME, read_rows
+    from radopt.campaign.worker import fly, single_threaded
+
+    out = Path(out_dir)
+    spec_file = out / SPEC_NAME
+    if not spec_file.is_file():
+        raise InputError(f"{out}: not a campaign folder (no {SPEC_NAME})")
+    data = json.loads(spec_file.read_text())
+    spec = CampaignSpec.from_json(data["spec"])
+    if spec.fingerprint() != data.get("fingerprint"):
+        raise RadoptError(
+            f"{out}: the scenario file {spec.scenario} changed since the campaign ran; a "
+            "replay would not fly the same run"
+        )
+    rows = read_rows(out / TABLE_NAME)
+    if isinstance(run_id, bool) or not isinstance(run_id, int) or run_id not in rows:
+        known = f"0 .. {spec.runs - 1}" if rows else "none yet"
+        raise InputError(f"RUN_ID: no run {run_id!r} in {out / TABLE_NAME} (runs: {known})")
+    dest = Path(dest) if dest is not None else out / "replay" / f"run_{run_id:05d}"
+    with single_threaded():
+        sc, run, _ = fly(spec, run_id, out_dir=dest)
+    row = rows[run_id]
+    got = {**applied_columns(spec, sc), **metrics_of(run.summary)}
+    diff = {
+        k: {"table": row.get(k), "replay": v}
+        for k, v in got.items()
+        if k not in TIMING and v != row.get(k)
+    }
+    return {
+        "run_id": run_id,
+        "out": str(dest),
+        "matches_table": not diff,
+        "differences": diff,
+        "metrics": {k: v for k, v in metrics_of(run.summary).items() if k not in TIMING},
+    }

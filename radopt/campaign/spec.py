@@ -1,0 +1,352 @@
+"""Campaign files: which scenario, how many runs, what is dispersed, what is required.
+
+A campaign flies one closed-loop scenario many times with its plant, environment, sensors,
+initial state and failures dispersed (``[[dispersions]]``), and states requirements on the
+runs' metrics as quantiles (``[[requirements]]``). See problems/campaign_hold.toml and
+docs/montecarlo.md.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from radopt.config import Key, TomlReader, read_toml
+from radopt.errors import InputError
+from radopt.problems import resolve_problem
+
+DISTRIBUTIONS = ("normal", "uniform", "truncnormal", "lognormal", "choice")
+CONTROLLERS = ("full", "full-ms", "full-ipopt", "torque", "pd")
+RUNS_MAX = 1_000_000
+
+KEYS: dict[str, Key] = {
+    "campaign.scenario": Key(
+        "string", "closed-loop scenario: a path (relative to the campaign file) or a shipped name"
+    ),
+    "campaign.controller": Key(
+        "choice", "controller flown in every run", default="full", options=CONTROLLERS
+    ),
+    "campaign.runs": Key("integer", "number of runs", "", 1, RUNS_MAX, 100, ceiling=True),
+    "campaign.seed": Key(
+        "integer",
+        "root of the random streams: run i draws from SeedSequence(seed, spawn_key=(i, ...))",
+        "",
+        0,
+        2**63 - 1,
+        0,
+    ),
+    "campaign.duration_s": Key(
+        "number",
+        "length of every run (at most the scenario's duration_s)",
+        "s",
+        0.0,
+        1e6,
+        doc_default="the scenario's",
+        lo_open=True,
+    ),
+    "campaign.keep_worst": Key(
+        "integer",
+        "runs re-flown with full logs and plots at the end, worst first by the first "
+        "requirement's metric",
+        "",
+        0,
+        100,
+        3,
+    ),
+    "campaign.estimator": Key(
+        "choice",
+        "override of the scenario's [estimator] type",
+        doc_default="the scenario's",
+        options=("mekf", "truth"),
+    ),
+    "dispersions.key": Key("string", "dotted scenario key (docs/montecarlo.md lists them)"),
+    "dispersions.dist": Key("choice", "distribution", default="normal", options=DISTRIBUTIONS),
+    "dispersions.mean": Key(
+        "number",
+        "normal, lognormal: mean of the value; truncnormal: mean of the parent normal",
+        "key's",
+        -1e12,
+        1e12,
+    ),
+    "dispersions.sigma": Key(
+        "number",
+        "normal, lognormal: standard deviation of the value; truncnormal: of the parent normal",
+        "key's",
+        0.0,
+        1e12,
+    ),
+    "dispersions.low": Key("number", "uniform, truncnormal: lower bound", "key's", -1e12, 1e12),
+    "dispersions.high": Key("number", "uniform, truncnormal: upper bound", "key's", -1e12, 1e12),
+    "dispersions.values": Key("table", "choice: the values to pick from (any TOML values)"),
+    "dispersions.weights": Key(
+        "table", "choice: relative weights of the values (>= 0, not all 0)", doc_default="equal"
+    ),
+    "dispersions.per_component": Key(
+        "boolean",
+        "vector keys: one draw per component (true) or one draw for all components",
+        default=True,
+    ),
+    "requirements.metric": Key("string", "run metric (docs/montecarlo.md lists them)"),
+    "requirements.max": Key("number", "largest acceptable value", "metric's", -1e300, 1e300),
+    "requirements.quantile": Key(
+        "number",
+        "share of runs that must meet it (0.997: 3 sigma)",
+        "1",
+        0.0,
+        1.0,
+        0.997,
+        lo_open=True,
+    ),
+}
+"""Every key of a campaign file (docs/keys.md)."""
+
+
+@dataclass(frozen=True)
+class Dispersion:
+    """One dispersed key: its distribution and parameters (SI, in the key's own unit)."""
+
+    key: str
+    dist: str
+    mean: float | None = None
+    sigma: float | None = None
+    low: float | None = None
+    high: float | None = None
+    values: tuple = ()
+    weights: tuple[float, ...] | None = None
+    per_component: bool = True
+
+
+@dataclass(frozen=True)
+class Requirement:
+    """quantile of the runs must have metric <= max."""
+
+    metric: str
+    max: float
+    quantile: float = 0.997
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """A campaign: scenario file, controller, runs, root seed, dispersions, requirements."""
+
+    scenario: str  # resolved path of the scenario file
+    controller: str = "full"
+    runs: int = 100
+    seed: int = 0
+    duration_s: float | None = None
+    dispersions: tuple[Dispersion, ...] = ()
+    requirements: tuple[Requirement, ...] = ()
+    keep_worst: int = 3
+    estimator: str | None = None
+    name: str = "campaign"
+    source: str = ""  # the campaign file, for messages
+    input_files: tuple[str, ...] = field(default_factory=tuple)
+
+    def with_runs(self, runs: int) -> CampaignSpec:
+        """The same campaign with another number of runs (the draws of run i do not change)."""
+        if isinstance(runs, bool) or not isinstance(runs, int) or not 1 <= runs <= RUNS_MAX:
+            raise InputError(f"--runs: must be a whole number in 1 .. {RUNS_MAX}, got {runs!r}")
+        return CampaignSpec(**{**asdict_shallow(self), "runs": runs})
+
+    def fingerprint(self) -> str:
+        """Hash of everything that decides a run's draws and result (not the number of runs),
+        so a campaign can be resumed or extended only with the same definition."""
+        d = asdict(self)
+        for k in ("runs", "keep_worst", "source", "name", "input_files"):
+            d.pop(k)
+        d["scenario_sha256"] = _sha256(Path(self.scenario))
+        text = json.dumps(d, sort_keys=True, default=repr)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def to_json(self) -> dict:
+        """Plain-data form (campaign.json)."""
+        return asdict(self)
+
+    @staticmethod
+    def from_json(d: dict) -> CampaignSpec:
+        """Inverse of to_json."""
+        disp = tuple(
+            Dispersion(
+                **{
+                    **x,
+                    "values": _freeze(x.get("values", ())),
+                    "weights": None if x.get("weights") is None else tuple(x["weights"]),
+                }
+            )
+            for x in d.get("dispersions", ())
+        )
+        req = tuple(Requirement(**x) for x in d.get("requirements", ()))
+        rest = {k: v for k, v in d.items() if k not in ("dispersions", "requirements")}
+        rest["input_files"] = tuple(rest.get("input_files", ()))
+        return CampaignSpec(**rest, dispersions=disp, requirements=req)
+
+
+def asdict_shallow(spec: CampaignSpec) -> dict[str, Any]:
+    """Fields of a spec without converting the nested dataclasses."""
+    return {f: getattr(spec, f) for f in spec.__dataclass_fields__}
+
+
+def _sha256(path: Path) -> str:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return ""
+
+
+def _freeze(v: Any) -> Any:
+    """Lists (TOML arrays) to tuples, tables to sorted item tuples: hashable, comparable."""
+    if isinstance(v, list | tuple):
+        return tuple(_freeze(x) for x in v)
+    if isinstance(v, dict):
+        return tuple(sorted((k, _freeze(x)) for k, x in v.items()))
+    return v
+
+
+def thaw(v: Any) -> Any:
+    """Inverse of _freeze for values set into a scenario: tuples of pairs back to tables."""
+    if isinstance(v, tuple):
+        if v and all(isinstance(x, tuple) and len(x) == 2 and isinstance(x[0], str) for x in v):
+            return {k: thaw(x) for k, x in v}
+        return [thaw(x) for x in v]
+    if isinstance(v, list):
+        return [thaw(x) for x in v]
+    return v
+
+
+_PARAMS = {
+    "normal": ("mean", "sigma"),
+    "lognormal": ("mean", "sigma"),
+    "uniform": ("low", "high"),
+    "truncnormal": ("mean", "sigma", "low", "high"),
+    "choice": ("values",),
+}
+
+
+def _dispersion(d: TomlReader) -> Dispersion:
+    d.unknown_keys(set(k.split(".", 1)[1] for k in KEYS if k.startswith("dispersions.")))
+    key = d.key(KEYS, "dispersions.key")
+    dist = d.key(KEYS, "dispersions.dist")
+    need = _PARAMS[dist]
+    allowed = (
+        set(need) | {"key", "dist", "per_component"} | ({"weights"} if dist == "choice" else set())
+    )
+    for k in sorted(set(d.data) - allowed):
+        raise d.fail(k, f"is not a parameter of dist = {dist!r} (it takes {', '.join(need)})")
+    for k in need:
+        if k not in d.data:
+            raise d.fail(k, f"missing: dist = {dist!r} needs {', '.join(need)}")
+    num = {k: d.key(KEYS, f"dispersions.{k}") for k in need if k != "values"}
+    if dist == "uniform" and not num["low"] < num["high"]:
+        raise d.fail("high", f"must be > low = {num['low']!r}, got {num['high']!r}")
+    if dist == "truncnormal":
+        if not num["low"] < num["high"]:
+            raise d.fail("high", f"must be > low = {num['low']!r}, got {num['high']!r}")
+        if not num["sigma"] > 0:
+            raise d.fail("sigma", f"must be > 0 for truncnormal, got {num['sigma']!r}")
+    if dist == "lognormal" and not num["mean"] > 0:
+        raise d.fail(
+            "mean", f"must be > 0 for lognormal (a positive quantity), got {num['mean']!r}"
+        )
+    values, weights = (), None
+    if dist == "choice":
+        raw = d.data["values"]
+        if not isinstance(raw, list) or not raw:
+            raise d.fail("values", f"expected a non-empty array, got {raw!r}")
+        values = _freeze(raw)
+        if "weights" in d.data:
+            w = d.vector("weights", len(raw))
+            if (w < 0).any() or not w.sum() > 0:
+                raise d.fail("weights", f"must be >= 0 and not all 0, got {w.tolist()}")
+            weights = tuple(float(x) for x in w)
+    per = d.key(KEYS, "dispersions.per_component")
+    if dist == "choice" and "per_component" in d.data:
+        raise d.fail("per_component", "does not apply to dist = 'choice' (a value is drawn whole)")
+    return Dispersion(key=key, dist=dist, values=values, weights=weights, per_component=per, **num)
+
+
+def load_campaign(
+    path: str | Path, *, runs: int | None = None, duration_s: float | None = None
+) -> CampaignSpec:
+    """Read a campaign file (see problems/campaign_hold.toml); runs and duration_s override
+    [campaign] runs and duration_s (the CLI's --runs, --duration).
+
+    Checks every dispersion's key against the scenario it disperses (radopt.campaign.draws)
+    and every requirement's metric; a bad key, value or metric is an InputError naming the
+    file and key.
+    """
+    from radopt.campaign.apply import check_dispersions
+    from radopt.campaign.metrics import METRICS
+
+    path = resolve_problem(path, kind="campaign")
+    data, fname = read_toml(path, "campaign file")
+    root = TomlReader(fname, data)
+    root.unknown_keys({"campaign", "dispersions", "requirements"})
+    c = root.sub("campaign")
+    c.unknown_keys(set(k.split(".", 1)[1] for k in KEYS if k.startswith("campaign.")))
+    ref = c.key(KEYS, "campaign.scenario")
+    scen = None
+    for cand in (path.parent / ref,):
+        if ref.strip() and cand.is_file():
+            scen = cand.resolve()
+    if scen is None:
+        try:
+            scen = resolve_problem(ref, kind="scenario").resolve()
+        except InputError:
+            raise c.fail(
+                "scenario", f"file {ref!r} not found next to the campaign or shipped"
+            ) from None
+    dur = c.key(KEYS, "campaign.duration_s", None) if c.has("duration_s") else None
+    if duration_s is not None:
+        if isinstance(duration_s, bool) or not (
+            isinstance(duration_s, int | float) and math.isfinite(duration_s) and duration_s > 0
+        ):
+            raise InputError(f"--duration: must be a finite number > 0 s, got {duration_s!r}")
+        dur = float(duration_s)
+    est = c.key(KEYS, "campaign.estimator", None) if c.has("estimator") else None
+    disp = (
+        tuple(_dispersion(d) for d in root.items("dispersions")) if root.has("dispersions") else ()
+    )
+    seen: dict[str, int] = {}
+    for i, dsp in enumerate(disp):
+        if dsp.key in seen:
+            raise InputError(
+                f"{fname}: dispersions[{i}].key: {dsp.key!r} is already dispersed by "
+                f"dispersions[{seen[dsp.key]}]"
+            )
+        seen[dsp.key] = i
+    reqs = []
+    for r in root.items("requirements") if root.has("requirements") else []:
+        r.unknown_keys({"metric", "max", "quantile"})
+        m = r.key(KEYS, "requirements.metric")
+        if m not in METRICS:
+            raise r.fail("metric", f"unknown metric {m!r}; one of {', '.join(METRICS)}")
+        reqs.append(
+            Requirement(m, r.key(KEYS, "requirements.max"), r.key(KEYS, "requirements.quantile"))
+        )
+    spec = CampaignSpec(
+        scenario=str(scen),
+        controller=c.key(KEYS, "campaign.controller"),
+        runs=c.key(KEYS, "campaign.runs"),
+        seed=c.key(KEYS, "campaign.seed"),
+        duration_s=dur,
+        dispersions=disp,
+        requirements=tuple(reqs),
+        keep_worst=c.key(KEYS, "campaign.keep_worst"),
+        estimator=est,
+        name=path.stem,
+        source=fname,
+        input_files=(str(path.resolve()), str(scen)),
+    )
+    if runs is not None:
+        spec = spec.with_runs(runs)
+    try:
+        check_dispersions(spec)  # loads the scenario: also checks duration_s against it
+    except InputError as exc:
+        if duration_s is not None and "duration" in str(exc):
+            raise InputError(f"--duration: {exc}") from None
+        raise
+    return spec

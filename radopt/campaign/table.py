@@ -1,0 +1,66 @@
+"""The campaign table: one row per run in DIR/runs.parquet, written whole after each run.
+
+Rows are kept sorted by run id; the file is replaced atomically (written beside, then
+renamed), so a campaign killed at any moment leaves a readable table of the runs it finished.
+Columns: run_id, seed, status, error, the dispersed values as applied (radopt.campaign.apply),
+every metric (radopt.campaign.metrics.METRICS), setup_s, wall_s, worker.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+TABLE_NAME = "runs.parquet"
+HEAD = ("run_id", "seed", "status", "error")
+TAIL = ("setup_s", "wall_s", "worker")
+FAILED = ("error", "plant_failed", "interrupted")
+"""Run statuses without metrics (a failed run)."""
+
+
+def columns(dispersion_cols: list[str]) -> list[str]:
+    """Every column of a campaign's table, in order."""
+    from radopt.campaign.metrics import METRICS
+
+    return [*HEAD, *dispersion_cols, *METRICS, *TAIL]
+
+
+def _schema(cols: list[str]):
+    import pyarrow as pa
+
+    kinds = {
+        "run_id": pa.int64(),
+        "seed": pa.int64(),
+        "status": pa.string(),
+        "error": pa.string(),
+        "worker": pa.string(),
+        "failures": pa.string(),
+        "failures.count": pa.int64(),
+    }
+    return pa.schema([(c, kinds.get(c, pa.float64())) for c in cols])
+
+
+def write_table(path: str | Path, rows: dict[int, dict[str, Any]], cols: list[str]) -> Path:
+    """Write rows (by run id) to path, sorted by run id, atomically."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    ordered = [rows[k] for k in sorted(rows)]
+    data = {c: [r.get(c) for r in ordered] for c in cols}
+    table = pa.table(data, schema=_schema(cols))
+    tmp = path.with_name(f".{path.name}.tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+    return path
+
+
+def read_rows(path: str | Path) -> dict[int, dict[str, Any]]:
+    """The rows of a campaign table by run id (empty if the file does not exist)."""
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    if not path.is_file():
+        return {}
+    return {int(r["run_id"]): r for r in pq.read_table(path).to_pylist()}
