@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
+from collections.abc import Iterator
 from types import FrameType
 from typing import Any
 
@@ -102,7 +103,34 @@ __all__ = [
     "EXIT_SIGTERM",
     "InterruptGuard",
     "Terminated",
+    "deferred_signals",
     "install_sigterm",
     "raise_terminated",
     "restore_sigterm",
 ]
+
+
+@contextlib.contextmanager
+def deferred_signals() -> Iterator[None]:
+    """Hold SIGINT/SIGTERM back for the block and deliver them after it, to its own handler.
+
+    For a few statements that must happen together (a log row written and the step counted):
+    an interrupt between them would leave a log one row longer than its summary. Outside the
+    main thread it does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+    previous = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        prev = signal.getsignal(sig)
+        if prev is not signal.SIG_IGN and prev is not None:
+            previous[sig] = signal.signal(sig, lambda signum, frame: got.append(signum))
+    try:
+        yield
+    finally:
+        for sig, prev in previous.items():
+            signal.signal(sig, prev)
+        if got:
+            signal.raise_signal(got[0])

@@ -643,3 +643,21 @@ def test_interrupt_wrapped_by_c_code_is_delivered_as_the_interrupt():
         c_code()
     with pytest.raises(SystemError), InterruptGuard():  # no signal: the error stays itself
         raise SystemError("a real one")
+
+
+def test_deferred_signals_hold_an_interrupt_until_the_block_ends():
+    """A signal inside deferred_signals() lets the block finish, then arrives as itself (the
+    runner writes a log row and counts its step inside one: the log never outruns the
+    summary, which a SIGTERM between the two once did on a fresh clone)."""
+    import os
+    import signal
+
+    from radopt.signals import deferred_signals
+
+    done = []
+    with pytest.raises(KeyboardInterrupt):
+        with deferred_signals():
+            os.kill(os.getpid(), signal.SIGINT)
+            done.append("after the signal, still inside")
+    assert done == ["after the signal, still inside"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored

@@ -28,7 +28,7 @@ from radopt.mpc.sensing import make_sensing
 from radopt.mpc.supervisor import Command, CommandSupervisor
 from radopt.mpc.torque_level import PDController, TorqueMPC
 from radopt.provenance import provenance
-from radopt.signals import InterruptGuard
+from radopt.signals import InterruptGuard, deferred_signals
 
 __all__ = [
     "FailureSchedule",
@@ -273,8 +273,10 @@ def run_closed_loop(
                     err = attitude_error_small_rad(lay.quaternion(e.x), lay.quaternion(X[k]))
                     row["knowledge_arcsec"] = float(err[0] / ARCSEC)
                     row["filter_sigma_arcsec"] = (e.sigma_attitude_rad / ARCSEC).tolist()
-                log.write(row)
-            done = k + 1
+            with deferred_signals():  # the row and the step count together: log = summary
+                if log is not None:
+                    log.write(row)
+                done = k + 1
             if bar is not None:
                 bar.update(1)
     except KeyboardInterrupt as exc:  # SIGINT (or SIGTERM via the CLI): keep what was done
