@@ -631,16 +631,7 @@ def _cmd_mpc(args: argparse.Namespace) -> int:
                 f"{_fmt(s['steady_pointing_max_arcsec'])} arcsec; rate error RMS "
                 f"{_fmt(s['steady_rate_error_rms_radps'], '.3g')} rad/s"
             )
-        st = s["solve_time_ms"]
-        print(
-            f"  controller step: median {_fmt(st['median'], '.3g')} ms, p95 "
-            f"{_fmt(st['p95'], '.3g')} ms, max {_fmt(st['max'], '.3g')} ms; fallbacks "
-            f"{s['fallbacks']} {s['fallback_reasons'] or ''}"
-        )
-        print(
-            f"  peak power {_fmt(s['peak_power_W'], '.3g', 1e3)} mW, max |dT| "
-            f"{_fmt(s['max_abs_dT_K'], '.3g')} K"
-        )
+        _print_step_and_limits(s)
         if (e := s.get("estimation")) is not None:
             print(
                 f"  knowledge ({e['estimator']}): RMS "
@@ -788,6 +779,20 @@ def _cmd_bench_mpc(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_step_and_limits(s: dict) -> None:
+    """The controller-step and power/dT lines of a run summary (mpc and summarize)."""
+    st = s["solve_time_ms"]
+    print(
+        f"  controller step: median {_fmt(st['median'], '.3g')} ms, p95 "
+        f"{_fmt(st['p95'], '.3g')} ms, max {_fmt(st['max'], '.3g')} ms; fallbacks "
+        f"{s['fallbacks']} {s['fallback_reasons'] or ''}"
+    )
+    print(
+        f"  peak power {_fmt(s['peak_power_W'], '.3g', 1e3)} mW, max |dT| "
+        f"{_fmt(s['max_abs_dT_K'], '.3g')} K"
+    )
+
+
 def _cmd_summarize(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -810,16 +815,7 @@ def _cmd_summarize(args: argparse.Namespace) -> int:
         f"  pointing over the hold window: RMS {_fmt(s['pointing_rms_arcsec'])} arcsec, max "
         f"{_fmt(s['pointing_max_arcsec'])} arcsec"
     )
-    st = s["solve_time_ms"]
-    print(
-        f"  controller step: median {_fmt(st['median'], '.3g')} ms, p95 "
-        f"{_fmt(st['p95'], '.3g')} ms, max {_fmt(st['max'], '.3g')} ms; fallbacks "
-        f"{s['fallbacks']} {s['fallback_reasons'] or ''}"
-    )
-    print(
-        f"  peak power {_fmt(s['peak_power_W'], '.3g', 1e3)} mW, max |dT| "
-        f"{_fmt(s['max_abs_dT_K'], '.3g')} K"
-    )
+    _print_step_and_limits(s)
     return 0
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +25,43 @@ _SINK = SPACECRAFT_KEYS["thermal.sink_temperature_K"]
 SINK_RANGE_K = (float(_SINK.lo or 0.0), float(_SINK.hi or 0.0))
 """Accepted sink temperature, K: the spacecraft's thermal.sink_temperature_K, and the plant's
 after [mismatch] sink_temperature_offset_K."""
+
+STEPS_MAX = 200_000
+"""Most steps of an open- or closed-loop run (duration_s / dt_s): every step is held in
+memory (the trajectory, the logs)."""
+
+DURATION_KEY = Key(
+    "number",
+    f"run length: a whole number of dt_s, at most {STEPS_MAX} steps",
+    "s",
+    0.0,
+    1e6,
+    lo_open=True,
+    ceiling=True,
+)
+"""[problem] duration_s of the open- and closed-loop files."""
+
+LIMIT_KEYS: dict[str, Key] = {
+    "limits.dT_max_K": replace(SPACECRAFT_KEYS["limits.dT_max_K"], default="the spacecraft's"),
+    "limits.power_max_W": replace(
+        SPACECRAFT_KEYS["limits.power_max_W"], default="the spacecraft's"
+    ),
+    "limits.current_max_A": replace(
+        SPACECRAFT_KEYS["limits.current_max_A"],
+        default="the spacecraft's",
+        meaning="TED current limit (at most the weakest TED's rating)",
+    ),
+    "limits.knudsen": Key(
+        "vector",
+        "band [low, high] on every pair's Knudsen number (low < high)",
+        "1",
+        1e-6,
+        1e6,
+        [1e-3, 10.0],
+        n=2,
+    ),
+}
+"""[limits] keys the OCP and closed-loop files share (problem file over spacecraft file)."""
 
 KEYS: dict[str, Key] = {
     "problem.spacecraft": Key(

@@ -645,11 +645,15 @@ def test_runs_whose_plant_fails_are_logged_in_full(tmp_path, monkeypatch):
     assert res.report["requirements"][0]["value"] is None  # every run failed
 
 
-def test_campaign_controllers_are_the_scenario_controllers():
-    from radopt.campaign.spec import CONTROLLERS
-    from radopt.mpc.scenario import CONTROLLERS as SCENARIO
+def test_campaign_controllers_are_the_scenario_controllers(tmp_path):
+    """[campaign] controller takes every controller a scenario flies (one list), and names
+    the key when it is not one."""
+    from radopt.mpc.scenario import CONTROLLERS
 
-    assert CONTROLLERS == SCENARIO
+    for name in CONTROLLERS:
+        assert spec_of(tmp_path, controller=name).controller == name
+    with pytest.raises(InputError, match="controller.*wheels"):
+        spec_of(tmp_path, controller="wheels")
 
 
 def test_a_dispersed_thermistor_noise_rebuilds_the_torque_level_controllers(tmp_path):

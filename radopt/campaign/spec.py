@@ -11,16 +11,16 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from radopt.config import Key, TomlReader, read_toml
 from radopt.errors import InputError
+from radopt.mpc.scenario import CONTROLLERS
 from radopt.problems import resolve_problem
 
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal", "lognormal", "choice")
-CONTROLLERS = ("full", "full-ms", "full-ipopt", "torque", "pd")
 RUNS_MAX = 1_000_000
 
 KEYS: dict[str, Key] = {
@@ -150,7 +150,7 @@ class CampaignSpec:
         """The same campaign with another number of runs (the draws of run i do not change)."""
         if isinstance(runs, bool) or not isinstance(runs, int) or not 1 <= runs <= RUNS_MAX:
             raise InputError(f"--runs: must be a whole number in 1 .. {RUNS_MAX}, got {runs!r}")
-        return CampaignSpec(**{**asdict_shallow(self), "runs": runs})
+        return replace(self, runs=runs)
 
     def fingerprint(self) -> str:
         """Hash of everything that decides a run's draws and result (not the number of runs),
@@ -183,11 +183,6 @@ class CampaignSpec:
         rest = {k: v for k, v in d.items() if k not in ("dispersions", "requirements")}
         rest["input_files"] = tuple(rest.get("input_files", ()))
         return CampaignSpec(**rest, dispersions=disp, requirements=req)
-
-
-def asdict_shallow(spec: CampaignSpec) -> dict[str, Any]:
-    """Fields of a spec without converting the nested dataclasses."""
-    return {f: getattr(spec, f) for f in spec.__dataclass_fields__}
 
 
 def _sha256(path: Path) -> str:

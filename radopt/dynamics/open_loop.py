@@ -19,6 +19,8 @@ from radopt.errors import InputError, PlantError
 from radopt.jsonio import write_json
 from radopt.provenance import provenance
 from radopt.scenario import (
+    DURATION_KEY,
+    STEPS_MAX,
     Disturbances,
     open_problem,
     read_disturbances,
@@ -26,9 +28,6 @@ from radopt.scenario import (
     read_mismatch,
     resolve_spacecraft,
 )
-
-STEPS_MAX = 200_000
-"""Most steps of an open-loop run (duration_s / dt_s): the trajectory is held in memory."""
 
 TORQUE_MAX_NM = 1.0
 """Largest |command| of the ideal actuator (a body torque), N m: far beyond any radiometric
@@ -49,15 +48,7 @@ KEYS: dict[str, Key] = {
         options=("pair", "ted"),
     ),
     "problem.dt_s": Key("number", "command and output interval", "s", 1e-3, 100.0, 1.0),
-    "problem.duration_s": Key(
-        "number",
-        f"run length: a whole number of dt_s, at most {STEPS_MAX} steps",
-        "s",
-        0.0,
-        1e6,
-        lo_open=True,
-        ceiling=True,
-    ),
+    "problem.duration_s": DURATION_KEY,
     "schedule_csv": Key(
         "string",
         "CSV next to the problem file: a header row, then t_s and one column per "

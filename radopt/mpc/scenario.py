@@ -24,6 +24,9 @@ from radopt.log import logger
 from radopt.mpc.base import Reference
 from radopt.mpc.nmpc import NmpcSettings
 from radopt.scenario import (
+    DURATION_KEY,
+    LIMIT_KEYS,
+    STEPS_MAX,
     Disturbances,
     effective_limits,
     limits_report,
@@ -33,7 +36,6 @@ from radopt.scenario import (
     read_mismatch,
     resolve_spacecraft,
 )
-from radopt.spacecraft.loader import KEYS as SPACECRAFT_KEYS
 
 CONTROLLERS = ("full", "full-ms", "full-ipopt", "torque", "pd")
 """Controllers a scenario can be flown with (docs/mpc.md)."""
@@ -41,23 +43,12 @@ COMPARED_CONTROLLERS = ("full", "torque", "pd")
 """The ones `compare-controllers` flies unless told otherwise (full-ipopt is the slow reference)."""
 RPM = 2 * np.pi / 60
 
-STEPS_MAX = 200_000
-"""Most control steps of a run (duration_s / dt_s): the logs hold every step in memory."""
 
-_SC = SPACECRAFT_KEYS
 KEYS: dict[str, Key] = {
     # [problem]
     "problem.name": Key("string", "name in outputs", doc_default="the file's stem"),
     "problem.dt_s": Key("number", "control interval", "s", 1e-3, 100.0, 1.0),
-    "problem.duration_s": Key(
-        "number",
-        f"run length: a whole number of dt_s, at most {STEPS_MAX} steps",
-        "s",
-        0.0,
-        1e6,
-        lo_open=True,
-        ceiling=True,
-    ),
+    "problem.duration_s": DURATION_KEY,
     "problem.hold_window_s": Key(
         "vector",
         "[start, end] where pointing is scored: 0 <= start < end <= duration_s",
@@ -123,24 +114,7 @@ KEYS: dict[str, Key] = {
     "failures.t_s": Key("number", "time the pair fails (at most duration_s)", "s", 0.0, 1e6),
     "failures.pair": Key("integer", "index of the failed pair (0 .. pairs - 1)", "", 0, 10_000),
     # [limits] (defaults: the spacecraft's)
-    "limits.dT_max_K": dataclasses.replace(_SC["limits.dT_max_K"], default="the spacecraft's"),
-    "limits.power_max_W": dataclasses.replace(
-        _SC["limits.power_max_W"], default="the spacecraft's"
-    ),
-    "limits.current_max_A": dataclasses.replace(
-        _SC["limits.current_max_A"],
-        default="the spacecraft's",
-        meaning="TED current limit (at most the weakest TED's rating)",
-    ),
-    "limits.knudsen": Key(
-        "vector",
-        "band [low, high] on every pair's Knudsen number (low < high)",
-        "1",
-        1e-6,
-        1e6,
-        [1e-3, 10.0],
-        n=2,
-    ),
+    **LIMIT_KEYS,
     # [nmpc]
     "nmpc.horizon": Key("integer", "prediction horizon", "intervals", 2, 200, 10, ceiling=True),
     "nmpc.dt_s": Key(

@@ -6,7 +6,7 @@ import contextlib
 import io
 import os
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,15 +16,19 @@ from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
 from radopt.dynamics.quaternion import check_unit_quaternion, quat_from_axis_angle, quat_multiply
 from radopt.errors import InputError
-from radopt.scenario import Disturbances, open_problem, read_disturbances, resolve_spacecraft
-from radopt.spacecraft.loader import KEYS as SPACECRAFT_KEYS
+from radopt.scenario import (
+    LIMIT_KEYS,
+    Disturbances,
+    open_problem,
+    read_disturbances,
+    resolve_spacecraft,
+)
 from radopt.spacecraft.model import Spacecraft
 
 OBJECTIVES = ("min_time", "min_energy", "min_peak_power")
 MANEUVERS = ("slew", "spinup")
 RPM = 2 * np.pi / 60
 
-_SC = SPACECRAFT_KEYS
 KEYS: dict[str, Key] = {
     # [problem]
     "problem.name": Key("string", "name in outputs", doc_default="the file's stem"),
@@ -98,22 +102,7 @@ KEYS: dict[str, Key] = {
         n=4,
     ),
     # [limits] (defaults: the spacecraft's)
-    "limits.dT_max_K": replace(_SC["limits.dT_max_K"], default="the spacecraft's"),
-    "limits.power_max_W": replace(_SC["limits.power_max_W"], default="the spacecraft's"),
-    "limits.current_max_A": replace(
-        _SC["limits.current_max_A"],
-        default="the spacecraft's",
-        meaning="TED current limit (at most the weakest TED's rating)",
-    ),
-    "limits.knudsen": Key(
-        "vector",
-        "band [low, high] on every pair's Knudsen number (low < high)",
-        "1",
-        1e-6,
-        1e6,
-        [1e-3, 10.0],
-        n=2,
-    ),
+    **LIMIT_KEYS,
     "limits.torque_max_Nm": Key(
         "vector",
         "ideal actuator's torque box",
