@@ -17,11 +17,12 @@ acados_template prompt that would fetch it is replaced).
 What is measured (one process, one run, BLAS on one thread via threadpoolctl): the closed loop
 of `problems/hold_srp.toml` on the true state (estimator "truth"), mismatched plant (CVODES),
 radopt's runner (`radopt.mpc.runner.run_closed_loop`), for each controller: acados SQP_RTI with
-PARTIAL_CONDENSING_HPIPM, acados SQP_RTI with FULL_CONDENSING_QPOASES, radopt "full" (dense
-condensed GN-RTI + DAQP) and radopt "full-ms" (stage-wise GN-RTI). Per controller: median and
-p95 step time (the whole `step()`, as the runner times every controller, first step left out;
-for acados also acados' own `time_tot`), fallbacks, and the pointing RMS / max over the run, so
-a fast but wrong peer shows.
+PARTIAL_CONDENSING_HPIPM, acados SQP_RTI with FULL_CONDENSING_QPOASES, radopt "full-dense"
+(dense condensed GN-RTI + DAQP) and radopt "full" (stage-wise compiled GN-RTI; called
+"full-ms" before it became the default, as in the measurements quoted below). Per
+controller: median and p95 step time (the whole `step()`, as the runner times every
+controller, first step left out; for acados also acados' own `time_tot`), fallbacks, and the
+pointing RMS / max over the run, so a fast but wrong peer shows.
 
 The acados OCP (class `AcadosNlp`) is the NLP of `radopt.mpc.nmpc.FullNMPC`, built from the
 same `stage_terms` expressions and the same model f(x, u, p):
@@ -55,8 +56,8 @@ Exact differences from radopt's NLP and step (also in the JSON under "difference
    acados 0.2 (no infinity masks): +-1e3 in the scaled units (power/P_max, dT/dT_max; 1e6 for
    the Kn/Kn_min rows and the relaxed stage-0 uppers), never active.
 3. GN Hessian regularisation: acados' levenberg_marquardt = 1e-9 on the whole stage Hessian
-   (states too); radopt adds 1e-9 to the diagonal of its condensed Hessian ("full") or of R
-   ("full-ms"). Without it HPIPM returned NaN on 167 of 600 steps of slew_settle (hold_srp:
+   (states too); radopt adds 1e-9 to the diagonal of its condensed Hessian ("full-dense") or
+   of R ("full"). Without it HPIPM returned NaN on 167 of 600 steps of slew_settle (hold_srp:
    none). QP tolerances are acados' defaults (HPIPM mode BALANCE), 200 iterations at most for
    both QP solvers; acados applies a QP stopped at that cap ("qp_at_iter_cap" counts them).
 4. The step around the QP is radopt's: FullNMPC.step (shift, residual-torque observer,
@@ -129,8 +130,8 @@ DIFFERENCES = [
     "infinite bounds (power lower bound, one-sided Kn rows, rows on the fixed z_0) replaced by "
     f"+-{BIG:g} in scaled units (1e6 for the Kn/Kn_min and stage-0 uppers; never active)",
     "GN Hessian regularisation: acados levenberg_marquardt 1e-9 on the whole stage Hessian "
-    "(states too); radopt adds 1e-9 to the diagonal of its condensed Hessian (full) or of R "
-    "(full-ms). acados' default QP tolerances (HPIPM mode BALANCE), QP iteration cap 200; "
+    "(states too); radopt adds 1e-9 to the diagonal of its condensed Hessian (full-dense) or of "
+    "R (full). acados' default QP tolerances (HPIPM mode BALANCE), QP iteration cap 200; "
     "acados applies a QP stopped at the cap (counted in qp_at_iter_cap), radopt's HPIPM "
     "route would call it not converged",
     "acados' ctypes wrapper calls (~60 per step) are inside the step time; acados' own "
@@ -681,16 +682,16 @@ def run(args) -> int:
                     args.cond_n,
                     args.lm,
                 )
-            elif key == "full":
+            elif key == "full-dense":
                 ctrl = FullNMPC(sc.model, sc.controller_params, sc.nmpc, control_dt_s=sc.dt_s)
-            elif key == "full-ms":
+            elif key == "full":
                 ctrl = StructuredNMPC(sc.model, sc.controller_params, sc.nmpc, control_dt_s=sc.dt_s)
             else:
                 raise SystemExit(f"unknown controller {key!r}")
             built[key] = (ctrl, time.perf_counter() - t0)
             if key in QP_SOLVERS:
                 print(f"  {key}: {ctrl.setup}", flush=True)
-        full = built.get("full", (None,))[0]
+        full = built.get("full-dense", (None,))[0]
         any_acados = next((built[k][0] for k in order if k in QP_SOLVERS), None)
         if full is not None and any_acados is not None:
             result["nlp_check"] = check_same_nlp(full, any_acados.nlp, sc.x0)
@@ -729,9 +730,9 @@ def run(args) -> int:
                 d["acados_status_counts"] = {str(k): v for k, v in ctrl.statuses.items()}
             else:
                 d["note"] = {
-                    "full": "dense condensed GN-RTI + DAQP",
-                    "full-ms": "stage-wise "
-                    "GN-RTI (Riccati first, condensed DAQP when a row is active)",
+                    "full-dense": "dense condensed GN-RTI + DAQP",
+                    "full": "stage-wise compiled GN-RTI (Riccati first; condensed DAQP "
+                    "when a row is active)",
                 }[key]
             result["controllers"][key] = d
             result[f"machine_after_{key}"] = _load()
@@ -739,9 +740,9 @@ def run(args) -> int:
     hp = result["controllers"].get("acados_hpipm", {}).get("median_ms")
     if base and hp:
         result["full_over_acados_hpipm"] = base / hp
-    ms = result["controllers"].get("full-ms", {}).get("median_ms")
-    if ms and hp:
-        result["full_ms_over_acados_hpipm"] = ms / hp
+    dn = result["controllers"].get("full-dense", {}).get("median_ms")
+    if dn and hp:
+        result["full_dense_over_acados_hpipm"] = dn / hp
     result["machine_after"] = _load()
     _write(out, result)
     print_table(result)
@@ -796,7 +797,7 @@ def main(argv=None) -> int:
     ap.add_argument("--horizon", type=int, default=10)
     ap.add_argument(
         "--controllers",
-        default="acados_hpipm,acados_qpoases,full,full-ms",
+        default="acados_hpipm,acados_qpoases,full-dense,full",
         help="comma-separated, flown in this order",
     )
     ap.add_argument("--out", default=str(DEFAULT_OUT))

@@ -466,6 +466,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     extras = summary_extras(prob)  # summary.json "limits" and "provenance"
     if limit is not None:
         prob = dataclasses.replace(prob, time_limit_s=float(limit))
+    if args.uncompiled:  # CasADi's own derivatives: the reference route ([solver] compiled)
+        prob = dataclasses.replace(prob, compiled=False)
     out = Path(args.out or f"results/{prob.name}")
     with locked_out_dir(out):
         if not args.json:
@@ -552,6 +554,12 @@ def _add_ocp(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="IPOPT progress (iteration, objective, infeasibility) on stderr even when it is "
         "not a terminal (on a terminal it shows anyway, except with --json)",
+    )
+    s.add_argument(
+        "--uncompiled",
+        action="store_true",
+        help="CasADi's own NLP derivatives instead of the compiled structured ones (the "
+        "reference route; same optimum, slower; [solver] compiled = false)",
     )
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=_cmd_solve)
@@ -743,6 +751,7 @@ def _cmd_bench_mpc(args: argparse.Namespace) -> int:
         sweep_steps=args.sweep_steps,
         dense_max_horizon=args.dense_max_horizon,
         with_peers=args.peers,
+        busy=args.busy,
     )
     if horizons and args.plot:
         from radopt.mpc.bench import plot_horizon_sweep
@@ -754,12 +763,12 @@ def _cmd_bench_mpc(args: argparse.Namespace) -> int:
     print(f"median controller step on {sc.name} (first step excluded):")
     print(f"  full NMPC (RTI):         {d['full_nmpc_median_ms']:.3g} ms")
     print(
-        f"  full-ms (structured):    {d['full_ms_median_ms']:.3g} ms "
-        f"(dense full NMPC is {d['full_nmpc_over_full_ms']:.1f}x this)"
+        f"  full-dense (same NLP):   {d['full_dense_median_ms']:.3g} ms "
+        f"({d['full_dense_over_full_nmpc']:.1f}x the full NMPC)"
     )
     print(
         f"  IPOPT, same NLP:         {d['ipopt_median_ms']:.3g} ms "
-        f"({d['ipopt_over_full_nmpc']:.1f}x the RTI step; target >= 15x)"
+        f"({d['ipopt_over_full_nmpc']:.1f}x the RTI step; target >= 20x)"
     )
     print(
         f"  torque MPC + allocator:  {d['torque_mpc_median_ms']:.3g} ms "
@@ -774,6 +783,13 @@ def _cmd_bench_mpc(args: argparse.Namespace) -> int:
             for p in d["horizon_sweep"][kind]
         )
         print(f"  horizon sweep, {kind}: {row}")
+    if "busy_machine" in d:
+        b = d["busy_machine"]
+        print(
+            f"  with {b['n_busy']} CPU-bound processes: {b['busy_median_ms']:.3g} ms back to back "
+            f"({b['busy_over_idle']:.2f}x idle), {b['busy_paced_median_ms']:.3g} ms paced "
+            f"({b['busy_paced_over_idle']:.2f}x idle; target <= 1.5x)"
+        )
     m = d["machine"]
     print(f"  machine: load {m['load_1min']:.2f} (1 min) on {m['cpus']} CPUs")
     return 0
@@ -822,7 +838,9 @@ def _cmd_summarize(args: argparse.Namespace) -> int:
 def _add_mpc(sub: argparse._SubParsersAction) -> None:
     m = sub.add_parser("mpc", help="fly a closed-loop scenario")
     m.add_argument("file", help="scenario TOML or shipped name, e.g. hold_srp")
-    m.add_argument("--controller", default="full", help="full | full-ipopt | torque | pd")
+    m.add_argument(
+        "--controller", default="full", help="full | full-dense | full-ipopt | torque | pd"
+    )
     m.add_argument("--duration", type=float, default=None, help="shorten the run, s")
     m.add_argument(
         "--estimator",
@@ -880,6 +898,13 @@ def _add_mpc(sub: argparse._SubParsersAction) -> None:
         help="skip the dense NMPC above this horizon (N = 80 needs ~10 GB; default 40)",
     )
     bm.add_argument("--peers", action="store_true", help="also run the peers (HPIPM route, ...)")
+    bm.add_argument(
+        "--busy",
+        type=int,
+        default=0,
+        metavar="K",
+        help="also time the full NMPC with K CPU-bound processes running (e.g. 2)",
+    )
     bm.add_argument("--plot", default=None, help="PNG of step time against the horizon")
     bm.add_argument("--json", action="store_true")
     bm.set_defaults(func=_cmd_bench_mpc)

@@ -3,6 +3,7 @@
 import dataclasses
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -140,11 +141,24 @@ def test_cli_bench_and_compare(capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # compare-controllers writes under results/ without --out
     # few steps: the JSON keys and the ordering the benchmark exists to show (docs/mpc.md:
     # IPOPT on the same NLP takes ~20x the RTI step); the first step is left out of medians
-    rc = main(["bench", "mpc", "--steps", "3", "--ipopt-steps", "3", "--json"])
+    rc = main(["bench", "mpc", "--steps", "3", "--ipopt-steps", "3", "--busy", "1", "--json"])
     d = json.loads(capsys.readouterr().out)
     assert rc == 0
     for k in ("full_nmpc_median_ms", "ipopt_median_ms", "torque_mpc_median_ms"):
         assert np.isfinite(d[k]) and d[k] > 0
+    # --busy: the full NMPC timed again beside one CPU-bound process, which is gone after
+    b = d["busy_machine"]
+    assert b["n_busy"] == 1 and b["steps"] == 3
+    assert b["busy_over_idle"] == pytest.approx(b["busy_median_ms"] / b["idle_median_ms"])
+    assert b["busy_paced_over_idle"] == pytest.approx(
+        b["busy_paced_median_ms"] / b["idle_paced_median_ms"]
+    )
+    spinners = [
+        p
+        for p in Path("/proc").glob("[0-9]*")
+        if (p / "cmdline").is_file() and b"while True: pass" in (p / "cmdline").read_bytes()
+    ]
+    assert not spinners
     assert d["full_nmpc_steps"] == 2 and d["ipopt_steps"] == 2
     assert d["ipopt_median_ms"] > d["full_nmpc_median_ms"]
     assert d["ipopt_over_full_nmpc"] == pytest.approx(
@@ -158,7 +172,7 @@ def test_cli_bench_and_compare(capsys, tmp_path, monkeypatch):
 def test_cli_bad_controller(capsys):
     rc = main(["mpc", str(HOLD), "--controller", "wheels"])
     err = capsys.readouterr().err
-    assert rc == 2 and "--controller must be one of full, full-ms, full-ipopt, torque, pd" in err
+    assert rc == 2 and "--controller must be one of full, full-dense, full-ipopt, torque, pd" in err
 
 
 @pytest.mark.slow

@@ -1,4 +1,4 @@
-"""Structured NMPC ("full-ms"): the same QP as the dense FullNMPC, the same closed loop."""
+"""The full NMPC ("full", stage-wise): the same QP as the dense route, the same closed loop."""
 
 import dataclasses
 
@@ -89,12 +89,210 @@ def test_hpipm_qp_is_the_dense_solution(pair):
     assert np.abs(dv_h - dv_d).max() < 1e-8
 
 
-def test_closed_loop_matches_the_dense_nmpc():
+@pytest.mark.parametrize("name, duration_s", [("hold_srp", 60.0), ("slew_settle", 40.0)])
+def test_closed_loop_matches_the_dense_nmpc(name, duration_s):
+    """The full NMPC and its dense reference route fly the same loop (the same QP each step:
+    Riccati on the hold, the condensed QP with active power/current rows on the slew)."""
+    sc = load_scenario(name, duration_s=duration_s, estimator="truth")
+    ms = make_controller(sc, "full")
+    assert isinstance(ms, StructuredNMPC) and ms.name == "full"
+    runs = {c: run_closed_loop(sc, c, progress=False) for c in ("full-dense", "full")}
+    a, b = (runs[c].summary for c in ("full-dense", "full"))
+    assert a["fallbacks"] == b["fallbacks"] == 0
+    for key in ("pointing_rms_arcsec", "pointing_max_arcsec", "peak_power_W"):
+        assert b[key] == pytest.approx(a[key], rel=1e-6)
+    u_a, u_b = runs["full-dense"].u, runs["full"].u
+    assert np.abs(u_a - u_b).max() <= 1e-6 * np.abs(u_a).max()
+
+
+# -- the Riccati interior point, the factored recursion, the compiled stage -------------------
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_interior_point_qp_is_the_dense_solution(pair, seed):
+    """The Riccati interior point (qp "ipm") against DAQP on the dense condensed QP, from
+    points with active bounds and constraints; and with two failed pairs (held at 0)."""
+    sc, d, s = pair
+    v0, P, lb, ub = _point(sc, d, seed=seed)
+    dv_d, (Hm, f, A, bl, bu) = _dense_solution(d, v0, P, lb, ub)
+    n = f.size
+    active = np.sum((np.abs(dv_d - bl[:n]) < 1e-9) | (np.abs(dv_d - bu[:n]) < 1e-9))
+    active += np.sum((np.abs(A @ dv_d - bl[n:]) < 1e-9) | (np.abs(A @ dv_d - bu[n:]) < 1e-9))
+    assert active > 0  # the point exercises the inequalities
+    dv_i, status, info = s.ipm_solve(v0, P, lb, ub)
+    assert status.usable and info["qp_iterations"] > 1
+    assert np.abs(dv_i - dv_d).max() < 1e-8 * max(1.0, np.abs(dv_d).max())
+
+
+def test_interior_point_holds_failed_pairs_at_zero():
     sc = load_scenario("hold_srp", duration_s=60.0, estimator="truth")
-    ms = make_controller(sc, "full-ms")
-    assert isinstance(ms, StructuredNMPC) and ms.name == "full-ms"
-    runs = {c: run_closed_loop(sc, c, progress=False) for c in ("full", "full-ms")}
-    a, b = (runs[c].summary for c in ("full", "full-ms"))
-    assert b["fallbacks"] == 0
-    for key in ("pointing_rms_arcsec", "pointing_max_arcsec"):
-        assert b[key] == pytest.approx(a[key], rel=0.10)
+    nm = dataclasses.replace(sc.nmpc, horizon=5)
+    args = (sc.model, sc.controller_params, nm)
+    d, s = FullNMPC(*args, control_dt_s=sc.dt_s), StructuredNMPC(*args, control_dt_s=sc.dt_s)
+    for c in (d, s):
+        c.set_failed([3, 7])
+    v0, P, lb, ub = _point(sc, d, seed=5)
+    dv_d, _ = _dense_solution(d, v0, P, lb, ub)
+    dv_i, status, _ = s.ipm_solve(v0, P, lb, ub)
+    assert status.usable
+    assert np.all(dv_i.reshape(5, -1)[:, [3, 7]] == 0.0)  # exactly: eliminated, not penalised
+    assert np.abs(dv_i - dv_d).max() < 1e-8 * max(1.0, np.abs(dv_d).max())
+
+
+def test_factored_riccati_is_the_plain_recursion(pair):
+    """riccati_solve (potrf/trtri, factor once, solve for any gradient) against the plain
+    Cholesky recursion, for the stage gradient and for a random one (the IPM's corrector)."""
+    sc, d, s = pair
+    v0, P, _, _ = _point(sc, d, seed=3)
+    b = s._evaluate_stages(v0, P)
+    dv1, dx1 = s.riccati_solve(b)
+    dv2, dx2 = s.riccati_solve_generic(b)
+    assert np.abs(dv1 - dv2).max() < 1e-10 * max(1.0, np.abs(dv2).max())
+    assert np.abs(dx1 - dx2).max() < 1e-10 * max(1.0, np.abs(dx2).max())
+    rng = np.random.default_rng(0)
+    g = {k: rng.normal(size=b[k].shape) for k in ("qx", "qp", "rv")}
+    fac = s.riccati_factor(b)
+    dv3, _ = s.riccati_rhs(fac, g["qx"], g["qp"], g["rv"])
+    dv4, _ = s.riccati_solve_generic({**b, **g})
+    assert np.abs(dv3 - dv4).max() < 1e-10 * max(1.0, np.abs(dv4).max())
+    # and the dynamics: dx_k+1 = A_k dx_k + B_k dv_k, dx_0 = 0
+    assert np.all(dx1[0] == 0)
+    for k in range(s.H - 1):
+        assert np.allclose(dx1[k + 1], b["A"][k] @ dx1[k] + b["B"][k] @ dv1[k], atol=1e-12)
+
+
+def test_long_horizon_takes_the_interior_point_and_matches_daqp():
+    """Above horizon 20 ("auto") an active constraint goes to the Riccati interior point; its
+    step equals DAQP's on the condensed QP of the same stage blocks."""
+    sc = load_scenario("hold_srp", duration_s=60.0, estimator="truth")
+    nm = dataclasses.replace(sc.nmpc, horizon=24)
+    s = StructuredNMPC(sc.model, sc.controller_params, nm, control_dt_s=sc.dt_s)
+    assert s._constrained_route() == "ipm"
+    v0, P, lb, ub = _point(sc, s, seed=0)
+    info: dict = {}
+    v, status = s._rti_step(v0, P, lb, ub, info)
+    assert status.usable and info["qp_riccati"] != "optimal" and info["qp_iterations"] > 1
+    qp = s.condensed_qp(v0, P, lb, ub)
+    dv_d, st_d, _ = screened_daqp(*qp, screen=None)
+    assert st_d.usable
+    v_d = np.clip(v0 + dv_d, lb, ub)
+    assert np.abs(v - v_d).max() < 1e-8 * max(1.0, np.abs(v_d).max())
+
+
+def test_compiled_stage_equals_the_virtual_machine_and_is_shared_across_tunings(tmp_path):
+    """The C stage gives the CasADi VM's numbers; another weight reuses the same library
+    (weights are inputs) and still reaches the QP (its condensed QP is the dense route's)."""
+    import os
+
+    sc = load_scenario("hold_srp", duration_s=60.0, estimator="truth")
+    nm = dataclasses.replace(sc.nmpc, horizon=4)
+    args = (sc.model, sc.controller_params)
+    vm = StructuredNMPC(*args, nm, control_dt_s=sc.dt_s, codegen=False)
+    cg = StructuredNMPC(*args, nm, control_dt_s=sc.dt_s, codegen=True)
+    if not cg.compiled:
+        pytest.skip("no C compiler")
+    assert not vm.compiled
+    v0, P, _, _ = _point(sc, vm, seed=4)
+    b_vm, b_cg = vm._evaluate_stages(v0, P), cg._evaluate_stages(v0, P)
+    for k in b_vm:
+        a, c = np.asarray(b_vm[k]), np.asarray(b_cg[k])
+        assert np.allclose(a, c, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(a).max())), k
+    libs = sorted(os.listdir(os.path.dirname(cg.stage_library)))
+    nm2 = dataclasses.replace(nm, w_rate=0.37, w_current=2e-3)
+    cg2 = StructuredNMPC(*args, nm2, control_dt_s=sc.dt_s, codegen=True)
+    assert cg2.stage_library == cg.stage_library
+    assert sorted(os.listdir(os.path.dirname(cg.stage_library))) == libs
+    dense = FullNMPC(*args, nm2, control_dt_s=sc.dt_s)
+    v0, P, lb, ub = _point(sc, dense, seed=4)
+    qd = dense.condensed_qp(v0, P, lb, ub)
+    qs = cg2.condensed_qp(v0, P, lb, ub)
+    for a, c in zip(qd, qs, strict=True):
+        assert np.allclose(a, c, rtol=1e-10, atol=1e-12 * max(1.0, np.abs(a).max()))
+
+
+def test_no_compiler_falls_back_to_the_virtual_machine(monkeypatch, tmp_path):
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setenv("RADOPT_CACHE", str(tmp_path / "cache"))
+    sc = load_scenario("hold_srp", duration_s=60.0, estimator="truth")
+    nm = dataclasses.replace(sc.nmpc, horizon=3)
+    s = StructuredNMPC(sc.model, sc.controller_params, nm, control_dt_s=sc.dt_s, codegen=True)
+    assert not s.compiled and s.stage_library is None
+    assert "no C compiler" in s.codegen_note
+
+
+def test_pair_structure_check_sees_a_cross_pair_term():
+    import casadi as ca
+
+    from radopt.mpc.nmpc_structured import pair_sparse
+
+    sc = load_scenario("hold_srp", duration_s=60.0, estimator="truth")
+    m = sc.model
+    s = StructuredNMPC(
+        m, sc.controller_params, dataclasses.replace(sc.nmpc, horizon=2), control_dt_s=sc.dt_s
+    )
+    assert s._pair_sparse
+    x, v = ca.SX.sym("x", m.nx), ca.SX.sym("v", m.nu)
+    ta = np.arange(m.nx)[m.layout.T_a]
+    xn = ca.SX(x)
+    xn[ta[0]] = x[ta[0]] + 0.1 * v[0]  # own pair: allowed
+    assert pair_sparse(ca.jacobian(xn, ca.vertcat(x, v)).sparsity(), m)
+    xn[ta[0]] = x[ta[0]] + 0.1 * v[1]  # another pair's current
+    assert not pair_sparse(ca.jacobian(xn, ca.vertcat(x, v)).sparsity(), m)
+
+
+# -- the scenario file: horizon as a time, codegen ----------------------------------------------
+
+
+def _hold_with(tmp_path, nmpc_lines: str, name="h.toml"):
+    from radopt.spacecraft.loader import DEFAULT_SPACECRAFT, PROBLEMS_DIR
+
+    text = (PROBLEMS_DIR / "hold_srp.toml").read_text()
+    assert "[nmpc]\nhorizon = 10" in text
+    f = tmp_path / name
+    f.write_text(text.replace("[nmpc]\nhorizon = 10", "[nmpc]\n" + nmpc_lines))
+    (tmp_path / "spacecraft").mkdir(exist_ok=True)
+    (tmp_path / "spacecraft" / "cubesat_3u.toml").write_text(DEFAULT_SPACECRAFT.read_text())
+    return f
+
+
+def test_horizon_given_as_a_time(tmp_path):
+    from radopt.errors import InputError
+
+    sc = load_scenario(_hold_with(tmp_path, "horizon_s = 30.0\ndt_s = 2.0"), duration_s=4.0)
+    assert sc.nmpc.horizon == 15 and sc.nmpc.dt_s == 2.0  # 30 s of 2 s model intervals
+    ctrl = make_controller(sc, "full")
+    assert ctrl.H == 15
+    for lines, msg in (
+        ("horizon_s = 25.0\ndt_s = 2.0", r"h\.toml: nmpc\.horizon_s: .*whole number.*25"),
+        ("horizon = 10\nhorizon_s = 10.0", r"nmpc\.horizon_s: give horizon .* not both"),
+        ("horizon_s = 1.0", r"nmpc\.horizon_s: .*at least 2"),
+        ("horizon_s = 500.0", r"nmpc\.horizon_s: 500 s is 500 intervals .* at most 200"),
+    ):
+        with pytest.raises(InputError, match=msg):
+            load_scenario(_hold_with(tmp_path, lines), duration_s=4.0)
+
+
+def test_codegen_key_selects_the_virtual_machine(tmp_path):
+    sc = load_scenario(_hold_with(tmp_path, "horizon = 3\ncodegen = false"), duration_s=4.0)
+    assert sc.nmpc.codegen is False
+    ctrl = make_controller(sc, "full")
+    assert not ctrl.compiled and ctrl.codegen_note == "codegen off"
+    sc = load_scenario(_hold_with(tmp_path, "horizon = 3"), duration_s=4.0)
+    assert sc.nmpc.codegen is True
+
+
+def test_casadi_sqpmethod_peer_flies_the_same_loop():
+    """The bench's CasADi peer (sqpmethod, one Gauss-Newton iteration a step, OSQP) on the same
+    NLP: an independent QP route, the same closed loop as the Riccati/DAQP RTI."""
+    sc = load_scenario("hold_srp", duration_s=12.0, estimator="truth")
+    nm = dataclasses.replace(sc.nmpc, horizon=4)
+    args = (sc.model, sc.controller_params, nm)
+    peer = FullNMPC(*args, mode="sqp-rti", control_dt_s=sc.dt_s)
+    assert peer.name == "full-sqp-rti"
+    a = run_closed_loop(sc, peer, progress=False)
+    b = run_closed_loop(sc, StructuredNMPC(*args, control_dt_s=sc.dt_s), progress=False)
+    assert a.summary["fallbacks"] == 0 and b.summary["fallbacks"] == 0
+    assert np.abs(a.u - b.u).max() <= 1e-5 * np.abs(b.u).max()
+    assert a.summary["pointing_rms_arcsec"] == pytest.approx(
+        b.summary["pointing_rms_arcsec"], rel=1e-5
+    )

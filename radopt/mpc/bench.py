@@ -1,9 +1,10 @@
 """Step-time comparison of the controllers on the hold scenario's NLP, in one run.
 
-`bench_mpc` gives the median steps of the full NMPC (dense RTI), the structured NMPC
-("full-ms"), IPOPT on the same NLP and the torque-level MPC; `horizon_sweep` the step median,
-set-up time and memory of the dense and the structured NMPC against the horizon N;
-`peers` what else was (or could not be) run side by side.
+`bench_mpc` gives the median steps of the full NMPC ("full": stage-wise, compiled, structured
+QP), the same NLP through the dense route ("full-dense") and through IPOPT, and the
+torque-level MPC; `horizon_sweep` the step median, set-up time and memory of the dense and
+the structured NMPC against the horizon N; `busy_machine` the full NMPC's step with other
+CPU-bound processes running; `peers` what else was (or could not) be run side by side.
 """
 
 from __future__ import annotations
@@ -64,6 +65,72 @@ def machine_load() -> dict:
     return {"load_1min": la[0], "load_5min": la[1], "load_15min": la[2], "cpus": os.cpu_count()}
 
 
+BUSY_PAUSE_S = 0.05
+"""Pause before each step in the paced busy-machine run: the controller sleeps between
+steps as a real-time loop does (a 1 s interval leaves it idle ~99 % of the time)."""
+
+
+def _paced(ctrl, pause_s: float):
+    """ctrl with a sleep before every step (the step's own timing is unchanged)."""
+    step = ctrl.step
+
+    def paced_step(*a, **k):
+        time.sleep(pause_s)
+        return step(*a, **k)
+
+    ctrl.step = paced_step
+    return ctrl
+
+
+def _spin_processes(n: int) -> list:
+    """n CPU-bound processes (busy loops), started now; stop them with _stop."""
+    import subprocess
+    import sys
+
+    return [
+        subprocess.Popen([sys.executable, "-c", "while True: pass"], stdin=subprocess.DEVNULL)
+        for _ in range(n)
+    ]
+
+
+def _stop(procs: list) -> None:
+    for p in procs:
+        p.kill()
+    for p in procs:
+        p.wait()
+
+
+def busy_machine(sc: MpcScenario, steps: int = 40, n_busy: int = 2) -> dict:
+    """The full NMPC's median step on this machine as it is, then with n_busy CPU-bound
+    processes running, back to back (the closed loop flown flat out) and paced (a sleep
+    before each step, as a real-time loop has): ms and ratios to the idle step.
+    """
+    from radopt.mpc.runner import make_controller
+
+    short = _short(sc, steps)
+
+    def median(paced: bool) -> float:
+        ctrl = make_controller(sc, "full")
+        if paced:
+            _paced(ctrl, BUSY_PAUSE_S)
+        return _median_ms(run_closed_loop(short, ctrl, progress=False))
+
+    out: dict = {"n_busy": n_busy, "steps": steps, "pause_s": BUSY_PAUSE_S}
+    out["idle_median_ms"] = median(False)
+    out["idle_paced_median_ms"] = median(True)
+    procs = _spin_processes(n_busy)
+    try:
+        time.sleep(0.5)
+        out["machine_busy"] = machine_load()
+        out["busy_median_ms"] = median(False)
+        out["busy_paced_median_ms"] = median(True)
+    finally:
+        _stop(procs)
+    out["busy_over_idle"] = out["busy_median_ms"] / out["idle_median_ms"]
+    out["busy_paced_over_idle"] = out["busy_paced_median_ms"] / out["idle_paced_median_ms"]
+    return out
+
+
 def _build(sc: MpcScenario, kind: str, horizon: int, **kw):
     from radopt.mpc.nmpc import FullNMPC
     from radopt.mpc.nmpc_structured import StructuredNMPC
@@ -72,6 +139,8 @@ def _build(sc: MpcScenario, kind: str, horizon: int, **kw):
     m, p, dt = sc.model, sc.controller_params, sc.dt_s
     if kind == "dense":
         return FullNMPC(m, p, nm, control_dt_s=dt)
+    if kind == "sqp-rti":
+        return FullNMPC(m, p, nm, mode="sqp-rti", control_dt_s=dt)
     return StructuredNMPC(m, p, nm, control_dt_s=dt, **kw)
 
 
@@ -84,9 +153,14 @@ def time_controller(sc: MpcScenario, kind: str, horizon: int, steps: int, **kw) 
     setup_s = time.perf_counter() - t0
     rss1 = _rss_MB()
     r = run_closed_loop(_short(sc, steps), ctrl, progress=False)
+    t = r.solve_ms[1:]
+    t = t[np.isfinite(t)]
     out = {
         "horizon": horizon,
         "step_median_ms": _median_ms(r),
+        # the worst step says whether the horizon is real-time at the model interval
+        "step_p95_ms": float(np.percentile(t, 95)) if t.size else float("nan"),
+        "step_max_ms": float(t.max()) if t.size else float("nan"),
         "setup_s": setup_s,
         # resident memory the set-up left, and the process's peak so far (the sweep runs the
         # structured NMPC first at each horizon, so a jump in the peak is the dense one's)
@@ -96,6 +170,12 @@ def time_controller(sc: MpcScenario, kind: str, horizon: int, steps: int, **kw) 
         "fallbacks": r.summary["fallbacks"],
         "pointing_rms_arcsec": r.summary["pointing_rms_arcsec"],
     }
+    if hasattr(ctrl, "compiled"):
+        # code generation + C compile inside setup_s, and whether the library came from the
+        # on-disk cache (then only the code generation, to hash the source, is paid)
+        out["compiled"] = bool(ctrl.compiled)
+        out["compile_s"] = float(ctrl.compile_s)
+        out["library_cached"] = bool(ctrl.compile_cached)
     del ctrl, r
     gc.collect()
     return out
@@ -178,11 +258,17 @@ def peers(sc: MpcScenario, steps: int, horizon: int | None = None) -> dict:
 
     if ca.has_conic("hpipm"):
         d = time_controller(sc, "structured", h, steps, qp="hpipm")
-        out["full_ms_hpipm"] = {"status": "ok", **d}
+        out["full_hpipm"] = {"status": "ok", **d}
     else:
-        out["full_ms_hpipm"] = {"status": "not available in this casadi build"}
+        out["full_hpipm"] = {"status": "not available in this casadi build"}
     out["acados"] = acados_peer()
-    out["casadi_sqpmethod_rti"] = {"status": "not run", "note": "not added to the benchmark yet"}
+    d = time_controller(sc, "sqp-rti", h, steps)
+    out["casadi_sqpmethod_rti"] = {
+        "status": "ok",
+        "note": "CasADi sqpmethod, one Gauss-Newton iteration a step, OSQP (eps 1e-8), the "
+        "same NLP (the dense route's expressions)",
+        **d,
+    }
     return out
 
 
@@ -196,9 +282,11 @@ def bench_mpc(
     sweep_steps: int = 10,
     dense_max_horizon: int = DENSE_MAX_HORIZON,
     with_peers: bool = False,
+    busy: int = 0,
 ) -> dict:
-    """Median step times (ms) of full NMPC (RTI), the structured NMPC, IPOPT on the same NLP,
-    torque MPC + allocator; with sweep, the horizon sweep; with with_peers, the peers.
+    """Median step times (ms) of the full NMPC, its dense route, IPOPT on the same NLP, torque
+    MPC + allocator; with sweep, the horizon sweep; with with_peers, the peers; with busy > 0,
+    the full NMPC's step with that many CPU-bound processes running (busy_machine).
 
     Each controller flies the first `steps` seconds of the scenario closed loop (IPOPT fewer,
     it is slow); the first step (set-up, JIT) is left out of the medians.
@@ -206,7 +294,7 @@ def bench_mpc(
     out: dict = {"machine": machine_load()}
     runs = {
         "full_nmpc": ("full", steps),
-        "full_ms": ("full-ms", steps),
+        "full_dense": ("full-dense", steps),
         "ipopt": ("full-ipopt", ipopt_steps),
         "torque_mpc": ("torque", steps),
         "pd": ("pd", steps),
@@ -224,14 +312,15 @@ def bench_mpc(
     out["setup_s"] = setup
     out["ipopt_over_full_nmpc"] = out["ipopt_median_ms"] / out["full_nmpc_median_ms"]
     out["full_nmpc_over_torque_mpc"] = out["full_nmpc_median_ms"] / out["torque_mpc_median_ms"]
-    out["full_nmpc_over_full_ms"] = out["full_nmpc_median_ms"] / out["full_ms_median_ms"]
-    out["ipopt_over_full_ms"] = out["ipopt_median_ms"] / out["full_ms_median_ms"]
+    out["full_dense_over_full_nmpc"] = out["full_dense_median_ms"] / out["full_nmpc_median_ms"]
     if sweep:
         out["horizon_sweep"] = horizon_sweep(
             sc, sweep_horizons, sweep_steps, dense_max_horizon, progress=progress
         )
     if with_peers:
         out["peers"] = peers(sc, steps)
+    if busy:
+        out["busy_machine"] = busy_machine(sc, steps, n_busy=busy)
     out["machine_after"] = machine_load()
     return out
 
@@ -242,24 +331,40 @@ def plot_horizon_sweep(sweep: dict, path) -> None:
 
     fig = Figure(figsize=(6.0, 4.2))
     ax = fig.add_subplot(1, 1, 1)
-    for kind, label, mk in (("dense", "full (dense)", "o-"), ("structured", "full-ms", "s-")):
+    for kind, label, mk in (
+        ("dense", "full-dense", "o-"),
+        ("structured", "full (structured)", "s-"),
+    ):
         pts = [d for d in sweep[kind] if not d.get("skipped")]
         if pts:
             ax.plot(
                 [d["horizon"] for d in pts], [d["step_median_ms"] for d in pts], mk, label=label
             )
     pts = [d for d in sweep["structured"] if not d.get("skipped")]
+    if pts and all("step_max_ms" in d for d in pts):
+        ax.plot(
+            [d["horizon"] for d in pts],
+            [d["step_max_ms"] for d in pts],
+            "s--",
+            mfc="none",
+            color="C1",
+            label="full (structured), worst step",
+        )
     if pts:
         n0, t0 = pts[0]["horizon"], pts[0]["step_median_ms"]
         ns = np.array(sweep["horizons"], dtype=float)
         ax.plot(ns, t0 * ns / n0, ":", color="0.5", label="~N")
     ax.axhline(1000.0, color="0.7", lw=0.8)
-    ax.text(10, 1050, "1 s interval", color="0.5", fontsize=8)
+    ns = [int(n) for n in sweep["horizons"]]
+    ax.text(ns[-1], 800, "1 s interval", color="0.5", fontsize=8, ha="right", va="top")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    ax.set_xticks(ns)
+    ax.set_xticklabels([str(n) for n in ns])
+    ax.minorticks_off()
     ax.set_xlabel("horizon N (intervals)")
-    ax.set_ylabel("median step (ms)")
+    ax.set_ylabel("step (ms): median, and worst for full")
     ax.set_title("full NMPC step against the horizon")
-    ax.legend()
+    ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)

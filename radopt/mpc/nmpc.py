@@ -60,6 +60,7 @@ class NmpcSettings:
     rate_cap_radps: float = 1.5e-3
     w_transverse: float = 30.0
     w_rate_cap: float = 1e3
+    codegen: bool = True  # the structured NMPC's stage function compiled to C (cached)
 
     def for_spacecraft(self, sc) -> NmpcSettings:
         """Copy with the limits left None taken from the spacecraft ([limits], TED rating)."""
@@ -117,8 +118,9 @@ def stage_terms(m: AttitudeModel, s: NmpcSettings, Phi, x, v, v_prev, pv, qrc, w
     over = ca.fmax(ca.fabs(lay.rate_radps(x) - wr) - s.rate_cap_radps, 0)
     over = over / s.rate_cap_radps
     res.append(wq * s.w_rate_cap * over)
-    res.append(np.sqrt(s.w_current) * v)
-    res.append(np.sqrt(s.w_current_rate) * (v - v_prev))
+    # ca.sqrt: the settings may be CasADi symbols (the structured NMPC's compiled stage)
+    res.append(ca.sqrt(s.w_current) * v)
+    res.append(ca.sqrt(s.w_current_rate) * (v - v_prev))
     g.append(lay.dT_K(x) / s.dT_max_K)
     lbg += [-mg] * n
     ubg += [mg] * n
@@ -144,6 +146,11 @@ def model_param_vector(params: ModelParams, d_res):
     return ca.vertcat(ca.DM(base[:k_tc]), d_res, ca.DM(base[k_tc + 3 :]))
 
 
+MODES = ("rti", "ipopt", "sqp-rti")
+"""FullNMPC's solution routes: Gauss-Newton RTI (condensed QP, DAQP), IPOPT to convergence,
+CasADi sqpmethod with one Gauss-Newton iteration a step (OSQP): the last two are peers."""
+
+
 class FullNMPC(Controller):
     """Full thermal NMPC; mode 'rti' (one GN-SQP iteration per step) or 'ipopt'."""
 
@@ -157,11 +164,11 @@ class FullNMPC(Controller):
     ) -> None:
         if model.actuator != "thermal" or model.controls != "pair":
             raise ValueError("FullNMPC needs the thermal model with one current per pair")
-        if mode not in ("rti", "ipopt"):
-            raise ValueError(f"mode must be 'rti' or 'ipopt', got {mode!r}")
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         settings = settings.for_spacecraft(model.sc)
         self.model, self.params, self.s, self.mode = model, params, settings, mode
-        self.name = "full" if mode == "rti" else "full-ipopt"
+        self.name = {"rti": "full-dense", "ipopt": "full-ipopt", "sqp-rti": "full-sqp-rti"}[mode]
         self.H, self.nu = settings.horizon, model.nu
         self.failed: list[int] = []
         self._build()
@@ -222,6 +229,8 @@ class FullNMPC(Controller):
         self._set_current_cap()
         if self.mode == "ipopt":
             self._build_ipopt(v, P, r, gv)
+        elif self.mode == "sqp-rti":
+            self._build_sqp_rti(v, P, r, gv)
 
     def _set_current_cap(self) -> None:
         """Per-pair current box of the QP (A and scaled), from an equal share of P_max."""
@@ -256,6 +265,42 @@ class FullNMPC(Controller):
                     "mu_strategy": "adaptive",
                     "warm_start_init_point": "yes",
                 },
+            },
+        )
+
+    def _build_sqp_rti(self, v, P, r, gv) -> None:
+        """CasADi's sqpmethod on the same NLP, one iteration a step (a peer of the RTI).
+
+        Gauss-Newton Hessian 2 J'J (+1e-9 I, as the RTI) passed as the solver's Lagrangian
+        Hessian; QPs by OSQP (tolerance 1e-8). One SQP iteration from the shifted plan is the
+        real-time iteration, so "maximum iterations" is its normal exit.
+        """
+        vm = ca.MX.sym("v", v.numel())
+        pm = ca.MX.sym("p", P.numel())
+        lam_f = ca.MX.sym("lam_f")
+        lam_g = ca.MX.sym("lam_g", gv.numel())
+        _, Jr, _, _ = self.F(vm, pm)
+        Hgn = lam_f * (2.0 * ca.mtimes(Jr.T, Jr) + 1e-9 * ca.MX.eye(v.numel()))
+        hess = ca.Function(
+            "nlp_hess_l", [vm, pm, lam_f, lam_g], [Hgn], ["x", "p", "lam_f", "lam_g"], ["H"]
+        )
+        self.solver = ca.nlpsol(
+            "nmpc_sqp_rti",
+            "sqpmethod",
+            {"x": v, "p": P, "f": ca.sumsqr(r), "g": gv},
+            {
+                "qpsol": "osqp",
+                "qpsol_options": {
+                    "osqp": {"verbose": False, "eps_abs": 1e-8, "eps_rel": 1e-8, "max_iter": 10000},
+                    "error_on_fail": False,
+                },
+                "max_iter": 1,
+                "cache": {"nlp_hess_l": hess},
+                "print_time": False,
+                "print_header": False,
+                "print_iteration": False,
+                "print_status": False,
+                "error_on_fail": False,
             },
         )
 
@@ -345,7 +390,12 @@ class FullNMPC(Controller):
             st = self.solver.stats()
             info["iterations"] = int(st.get("iter_count", 0))
             v = np.asarray(sol["x"]).ravel()
-            status = status_from_ipopt(st.get("return_status", ""))
+            rs = str(st.get("return_status", ""))
+            if self.mode == "sqp-rti" and rs == "Maximum_Iterations_Exceeded":
+                rs = "Solve_Succeeded"  # one iteration is the real-time iteration
+            status = status_from_ipopt(rs)
+            if self.mode == "sqp-rti" and not np.all(np.isfinite(v)):
+                status = SolveStatus.FAILED
         if status.usable:
             V = v.reshape(self.H, self.nu)
             # keep the stored plan consistent with what is applied (see _power_guard)

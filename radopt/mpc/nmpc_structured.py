@@ -1,24 +1,29 @@
-"""Structure-exploiting full NMPC ("full-ms"): the same NLP as radopt.mpc.nmpc.FullNMPC.
+"""The full thermal NMPC ("full"): the NLP of radopt.mpc.nmpc.FullNMPC, stage by stage.
 
 Same cost terms, constraints, settings (NmpcSettings), current box, power guard and
-residual-torque observer as FullNMPC (it is a subclass; the interval's terms come from the
-one shared `stage_terms`), the same Gauss-Newton real-time iteration (one QP per step,
-linearised along the rollout of the shifted previous plan from the measured state), but:
+residual-torque observer as FullNMPC ("full-dense", the reference route; this is a subclass
+and the interval's terms come from the one shared `stage_terms`), the same Gauss-Newton
+real-time iteration (one QP per step, linearised along the rollout of the shifted previous
+plan from the measured state), but:
 
-- one CasADi stage function (x_k, v_k, v_k-1, reference) -> (x_k+1, the interval's
+- one CasADi stage function (x_k, v_k, v_k-1, reference, settings) -> (x_k+1, the interval's
   residuals and constraints, their Jacobians) evaluated over the horizon by `mapaccum`
-  (serial): set-up and memory are O(1) and O(N) in the horizon, not O(N^2);
-  optionally compiled to C (`codegen=True`: CasADi code generation + the system C compiler,
-  cached on disk under the user's cache dir; falls back to the CasADi VM if no compiler);
+  (serial): set-up and memory are O(1) and O(N) in the horizon, not O(N^2). Compiled to C
+  by default (`NmpcSettings.codegen`, `[nmpc] codegen`: CasADi code generation and the system
+  C compiler, cached on disk; the CasADi VM if no compiler). Weights, limits and the model
+  parameters are inputs of the stage, so another tuning reuses the compiled library;
 - the QP keeps the stage structure (multiple-shooting form in the increments, state
-  z_k = (x_k, v_k-1) so the current-rate term is a stage cost): solved by HPIPM (CasADi's
-  conic plugin, Riccati-based interior point, O(N)), or condensed numerically from the stage
-  Jacobians and solved by DAQP (`qp="condensed"`, the same dense QP as FullNMPC);
+  z_k = (x_k, v_k-1) so the current-rate term is a stage cost). With no inequality active
+  it is solved by a Riccati recursion, O(N) (exact: a convex QP's unconstrained minimiser
+  that is feasible is its solution). Otherwise (qp "auto") up to N = 20 by the condensed QP
+  (built numerically from the stage Jacobians) and DAQP with screened rows, above by a
+  primal-dual interior point whose Newton steps are Riccati solves (radopt.mpc.qp_ipm),
+  O(N) per iteration. CasADi's HPIPM plugin is an option (qp "hpipm"); it was slow here;
 - only the 9 attitude/rate residuals of a stage depend on the state; the current terms have
   constant Jacobians, so their Gauss-Newton blocks are computed once;
 - the thermal blocks of the stage sensitivities are diagonal by pair (a pair's two vane
-  temperatures depend on that pair's current only): the condensed route propagates them as
-  two numbers per pair and interval;
+  temperatures depend on that pair's current only; checked on the Jacobian's sparsity):
+  the condensed route propagates them as two numbers per pair and interval;
 - single-threaded inside a step (BLAS limited to one thread around the linear algebra).
 
 Since the linearisation is along the rollout (no gaps), the multiple-shooting QP is the
@@ -27,88 +32,68 @@ condensed QP of FullNMPC with the states kept: same solution (tests/test_nmpc_st
 
 from __future__ import annotations
 
-import hashlib
-import os
-import subprocess
+import dataclasses
+import functools
 from contextlib import nullcontext
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from scipy.linalg.lapack import dpotrf as _potrf
+from scipy.linalg.lapack import dtrtri as _trtri
 
+from radopt.compiled import cache_dir, compile_casadi, compile_function  # noqa: F401 (re-export)
 from radopt.dynamics.integrators import rk4_step
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
-from radopt.mpc.nmpc import FullNMPC, NmpcSettings, model_param_vector, stage_terms
+from radopt.mpc.nmpc import FullNMPC, NmpcSettings, _param_offset, stage_terms
 from radopt.status import SolveStatus, status_from_daqp
 
-QP_SOLVERS = ("hpipm", "condensed")
+QP_SOLVERS = ("auto", "condensed", "ipm", "hpipm")
+AUTO_CONDENSED_MAX_HORIZON = 20
+"""qp "auto": the condensed QP + DAQP up to this horizon (its O(N^3) is cheap there), the
+Riccati interior point above."""
 N_REF = 11  # q_ref (4), w_ref (3), attitude weight (1), residual torque (3)
 N_STATE_RES = 9  # attitude (3), rate (3), rate cap (3): the residuals that see the state
+SYMBOLIC_SETTINGS = (
+    "margin",
+    "current_scale_A",
+    "dt_s",
+    "theta_scale_rad",
+    "w_attitude",
+    "rate_scale_radps",
+    "w_rate",
+    "w_transverse",
+    "rate_cap_radps",
+    "w_rate_cap",
+    "w_current",
+    "w_current_rate",
+    "dT_max_K",
+    "power_max_W",
+)
+"""NmpcSettings fields (with `knudsen`) that are inputs of the compiled stage function; the
+others (horizon, substeps) shape it."""
 
 
-def cache_dir() -> Path:
-    """Where compiled stage functions are kept ($RADOPT_CACHE, else the user's cache dir)."""
-    env = os.environ.get("RADOPT_CACHE")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "radopt" / "nmpc"
+@functools.lru_cache(maxsize=1)
+def _threadpools():
+    """The process's BLAS/OpenMP pools (found once: the search costs ~0.7 ms a step)."""
+    from threadpoolctl import ThreadpoolController
 
-
-def compile_function(f: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> ca.Function | None:
-    """f compiled to C by the system compiler (cached by the source's hash); None without one.
-
-    The generated source is hashed with the flags, so a changed model or setting compiles
-    again and an unchanged one loads the shared library left by an earlier run.
-    """
-    import shutil
-    import tempfile
-
-    cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        return None
-    with tempfile.TemporaryDirectory() as tmp:
-        name = f"{f.name()}.c"
-        cg = ca.CodeGenerator(name, {"with_header": False})
-        cg.add(f)
-        cg.generate(tmp + os.sep)
-        src = Path(tmp, name).read_text()
-    key = hashlib.sha256((src + " ".join(flags) + ca.__version__).encode()).hexdigest()[:16]
-    d = cache_dir()
-    lib = d / f"{f.name()}_{key}.so"
-    if not lib.is_file():
-        d.mkdir(parents=True, exist_ok=True)
-        c_file = d / f"{f.name()}_{key}.c"
-        c_file.write_text(src)
-        tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
-        r = subprocess.run(
-            [cc, *flags, "-fPIC", "-shared", str(c_file), "-o", str(tmp_lib), "-lm"],
-            capture_output=True,
-            text=True,
-            check=False,
-        )
-        if r.returncode != 0:
-            return None
-        os.replace(tmp_lib, lib)  # atomic: a concurrent run sees the whole library or none
-    return ca.external(f.name(), str(lib))
+    return ThreadpoolController()
 
 
 def _single_thread():
-    """Context that keeps BLAS/OpenMP on one thread (a no-op without threadpoolctl)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - threadpoolctl is a dependency of scikit/scipy
-        return nullcontext()
-    return threadpool_limits(1)
+    """Context that keeps BLAS/OpenMP on one thread for the step's linear algebra."""
+    return _threadpools().limit(limits=1)
 
 
 class StructuredNMPC(FullNMPC):
-    """Full thermal NMPC (RTI) with stage-wise derivatives and a structured QP ("full-ms").
+    """Full thermal NMPC (RTI) with stage-wise derivatives and a structured QP ("full").
 
-    qp: "hpipm" (default; CasADi's HPIPM plugin, linear in the horizon) or "condensed"
-    (numerical condensing from the stage Jacobians + DAQP). codegen: compile the stage
-    function to C (cached; the CasADi VM if no compiler is found).
+    qp (when a constraint is active): "auto" (condensed + DAQP up to horizon 20, the Riccati
+    interior point above), "condensed", "ipm" or "hpipm" (CasADi's plugin). codegen: compile
+    the stage function to C (None: settings.codegen; the CasADi VM if no compiler is found).
     """
 
     def __init__(
@@ -117,8 +102,8 @@ class StructuredNMPC(FullNMPC):
         params: ModelParams,
         settings: NmpcSettings,
         control_dt_s: float | None = None,
-        qp: str = "condensed",
-        codegen: bool = False,
+        qp: str = "auto",
+        codegen: bool | None = None,
         hpipm_options: dict | None = None,
         single_thread: bool = True,
         screen: float | None = 0.5,
@@ -128,13 +113,14 @@ class StructuredNMPC(FullNMPC):
             raise ValueError(f"qp must be one of {QP_SOLVERS}, got {qp!r}")
         if qp == "hpipm" and not ca.has_conic("hpipm"):
             qp = "condensed"
-        self.qp_solver, self.codegen = qp, codegen
+        self.qp_solver = qp
+        self.codegen = settings.codegen if codegen is None else codegen
         self._hpipm_options = hpipm_options or {}
         self._single_thread = single_thread
         self.screen = screen
         self.riccati_first = riccati_first
         super().__init__(model, params, settings, mode="rti", control_dt_s=control_dt_s)
-        self.name = "full-ms"
+        self.name = "full"
 
     # -- set-up ---------------------------------------------------------------------------------
     def _build(self) -> None:
@@ -146,34 +132,56 @@ class StructuredNMPC(FullNMPC):
         ref = ca.SX.sym("ref", N_REF)
         qr, wr, wq, d_res = ca.vertsplit(ref, [0, 4, 7, 8, 11])  # ref = [q_ref, w_ref, w_q, d]
         qrc = ca.vertcat(qr[0], -qr[1], -qr[2], -qr[3])
-        pv = model_param_vector(self.params, d_res)
+        # settings and model parameters enter as inputs, not constants: another weight,
+        # limit or plant parameter reuses the one compiled stage
+        sv = ca.SX.sym("settings", len(SYMBOLIC_SETTINGS) + 2)
+        s_sym = dataclasses.replace(
+            s, **{f: sv[i] for i, f in enumerate(SYMBOLIC_SETTINGS)}, knudsen=(sv[-2], sv[-1])
+        )
+        base = self.params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+        pb = ca.SX.sym("params", base.size)
+        k_tc = _param_offset("torque_const_Nm")
+        pv = ca.vertcat(pb[:k_tc], d_res, pb[k_tc + 3 :])
+        prm = ca.vertcat(sv, pb)
+        self._prm = np.concatenate(
+            [[float(getattr(s, f)) for f in SYMBOLIC_SETTINGS], np.asarray(s.knudsen, float), base]
+        )
         Phi = rk4_step(m.f, m.nx, m.nu, m.np, s.substeps)
-        xn, res, g, lbg, ubg = stage_terms(m, s, Phi, x, v, vp, pv, qrc, wr, wq)
+        xn, res, g, lbg, ubg = stage_terms(m, s_sym, Phi, x, v, vp, pv, qrc, wr, wq)
         ra = ca.vertcat(*res[:3])  # the residuals that depend on the state
         rc = ca.vertcat(*res[3:])  # current and current-rate: linear in (v, v_prev)
         gs = ca.vertcat(*g)
         xv = ca.vertcat(x, v)
+        J_xn = ca.jacobian(xn, xv)
+        self._pair_sparse = pair_sparse(J_xn.sparsity(), m)
         outs = [
             xn,
             ra,
             ca.densify(ca.jacobian(ra, xv)),
             gs,
             ca.densify(ca.jacobian(gs, xv)),
-            ca.densify(ca.jacobian(xn, xv)),
+            ca.densify(J_xn),
         ]
-        stage = ca.Function("radopt_nmpc_stage", [x, v, vp, ref], outs)
+        stage = ca.Function("radopt_nmpc_stage", [x, v, vp, ref, prm], outs)
         # the current terms' Jacobians are constant: computed once
-        jc = ca.Function("jc", [v, vp], [ca.jacobian(rc, v), ca.jacobian(rc, vp)])
-        Cv, Cp = (np.asarray(a.full()) for a in jc(np.zeros(nu), np.zeros(nu)))
+        jc = ca.Function("jc", [v, vp, prm], [ca.jacobian(rc, v), ca.jacobian(rc, vp)])
+        Cv, Cp = (np.asarray(a.full()) for a in jc(np.zeros(nu), np.zeros(nu), self._prm))
         self._Cv, self._Cp = Cv, Cp
         self.n_stage_res, self.ng_stage = int(ra.numel()) + int(rc.numel()), int(gs.numel())
         self.ng = self.ng_stage * H
-        self._lbg, self._ubg = np.tile(lbg, H), np.tile(ubg, H)
+        bounds = ca.Function("bounds", [prm], [ca.vertcat(*lbg), ca.vertcat(*ubg)])
+        lbs, ubs = (np.asarray(a.full()).ravel() for a in bounds(self._prm))
+        self._lbg, self._ubg = np.tile(lbs, H), np.tile(ubs, H)
         self.compiled = False
-        if self.codegen:  # the stage alone: one library for every horizon
-            c = compile_function(stage)
-            if c is not None:
-                stage, self.compiled = c, True
+        self.stage_library: Path | None = None
+        self.codegen_note = "codegen off" if not self.codegen else ""
+        self.compile_s = 0.0
+        self.compile_cached = False
+        if self.codegen:  # the stage alone: one library for every horizon and tuning
+            c = compile_casadi(stage)
+            self.codegen_note, self.compile_s, self.compile_cached = c.note, c.compile_s, c.cached
+            if c.function is not None:
+                stage, self.compiled, self.stage_library = c.function, True, c.library
         self.stage = stage
         acc = stage.mapaccum("radopt_nmpc_horizon", H)
         self.F = acc
@@ -183,7 +191,9 @@ class StructuredNMPC(FullNMPC):
         self._V_in = np.zeros(nu * H)
         self._Vp_in = np.zeros(nu * H)
         self._ref_in = np.zeros(N_REF * H)
-        for i, a in enumerate((self._x0_in, self._V_in, self._Vp_in, self._ref_in)):
+        self._prm_in = np.tile(self._prm, H)  # constant over the horizon and the run
+        ins = (self._x0_in, self._V_in, self._Vp_in, self._ref_in, self._prm_in)
+        for i, a in enumerate(ins):
             self._buf.set_arg(i, memoryview(a))
         self._outs = [np.zeros(acc.sparsity_out(i).nnz()) for i in range(acc.n_out())]
         for i, o in enumerate(self._outs):
@@ -259,14 +269,19 @@ class StructuredNMPC(FullNMPC):
         }
 
     # -- condensed QP (the reference route, and the fallback without HPIPM) ---------------------
-    def condensed_qp(self, v0, P, lb, ub):
+    def condensed_qp(self, v0, P, lb, ub, blocks: dict | None = None):
         """The condensed QP (FullNMPC's) built from the stage blocks: (H, f, A, bl, bu).
+
+        blocks: the stage blocks of this (v0, P) if already evaluated (the last evaluation's
+        buffers must be these).
 
         States are eliminated through the stage sensitivities dx_k/dv_j, propagated as
         dx_k+1 = A_k dx_k + B_k dv_k; the thermal part of A_k is diagonal by pair (2x2 per pair),
         so it is propagated as such, and only the 7 attitude/rate rows are dense.
         """
-        b = self._evaluate_stages(v0, P)
+        if not self._pair_sparse:
+            raise RuntimeError("the condensed route needs the pair structure of the model")
+        b = self._evaluate_stages(v0, P) if blocks is None else blocks
         m, H, nu = self.model, self.H, self.nu
         nx, n, lay = m.nx, m.n_pairs, m.layout
         ia, ita, itb = lay.attitude_rate, lay.T_a, lay.T_b
@@ -345,6 +360,64 @@ class StructuredNMPC(FullNMPC):
         State z_k = (dx_k, dv_k-1), z_0 = 0, z_k+1 = [A_k 0; 0 0] z_k + [B_k; I] dv_k.
         Returns (dv (N, nu), dx (N, nx): the state increments at the intervals' starts).
         """
+        return self.riccati_rhs(self.riccati_factor(b), b["qx"], b["qp"], b["rv"])
+
+    def riccati_factor(self, b: dict) -> tuple:
+        """The backward sweep's matrices (feedback gains K_k, L_k^-1, L_k^-1 S~_k), no gradient.
+
+        Ru_k = L L' is inverted through L^-1 (LAPACK potrf + trtri): at these sizes two
+        triangular solves with nz right-hand sides cost 4x the matrix products.
+        """
+        H, nu, nx = self.H, self.nu, self.model.nx
+        nz = nx + nu
+        Pm = np.zeros((nz, nz))
+        K = np.empty((H, nu, nz))
+        Lis = np.empty((H, nu, nu))
+        Yss = np.empty((H, nu, nz))
+        Sx = np.empty((nu, nz))  # S + B~' P A~
+        Sx[:, nx:] = b["Svp"]
+        Pn = np.zeros((nz, nz))
+        for k in range(H - 1, -1, -1):
+            A, B = b["A"][k], b["B"][k]
+            # B~' P = B' P_x. + P_p. ; A~' P A~ only touches the x block
+            PB = Pm[:, :nx] @ B + Pm[:, nx:]  # (nz, nu): P B~
+            Ru = b["R"][k] + B.T @ PB[:nx] + PB[nx:]
+            Sx[:, :nx] = b["Svx"][k] + PB[:nx].T @ A
+            L, info = _potrf(Ru, lower=1, clean=1)
+            if info != 0:
+                raise np.linalg.LinAlgError(f"Riccati: stage {k} Hessian not positive definite")
+            Li, _ = _trtri(L, lower=1)
+            Ys = Li @ Sx
+            K[k], Lis[k], Yss[k] = -(Li.T @ Ys), Li, Ys
+            Pn[:nx, :nx] = b["Qxx"][k] + A.T @ Pm[:nx, :nx] @ A
+            Pn[nx:, nx:] = b["Qpp"]
+            Pn[:nx, nx:] = 0.0
+            Pn[nx:, :nx] = 0.0
+            Pn -= Ys.T @ Ys
+            Pm = 0.5 * (Pn + Pn.T)
+        return K, Lis, Yss, b["A"], b["B"]
+
+    def riccati_rhs(self, fac: tuple, qx, qp, rv) -> tuple[np.ndarray, np.ndarray]:
+        """(dv, dx) for the gradient (qx, qp, rv) with a factored backward sweep: O(N nz nu)."""
+        K, Lis, Yss, A, B = fac
+        H, nu, nx = self.H, self.nu, self.model.nx
+        kf = np.empty((H, nu))
+        px = np.zeros(nx)
+        pp = np.zeros(nu)
+        for k in range(H - 1, -1, -1):
+            ys = Lis[k] @ (rv[k] + B[k].T @ px + pp)
+            kf[k] = -(Lis[k].T @ ys)
+            pz = Yss[k].T @ ys
+            px = qx[k] + A[k].T @ px - pz[:nx]
+            pp = qp[k] - pz[nx:]
+        return _riccati_forward(K, kf, A, B)
+
+    def riccati_solve_generic(self, b: dict) -> tuple[np.ndarray, np.ndarray]:
+        """The Riccati recursion written plainly (Cholesky solves): the reference for riccati_solve.
+
+        State z_k = (dx_k, dv_k-1), z_0 = 0, z_k+1 = [A_k 0; 0 0] z_k + [B_k; I] dv_k.
+        Returns (dv (N, nu), dx (N, nx): the state increments at the intervals' starts).
+        """
         H, nu, nx = self.H, self.nu, self.model.nx
         nz = nx + nu
         Pm = np.zeros((nz, nz))
@@ -379,14 +452,7 @@ class StructuredNMPC(FullNMPC):
             pn += Sx.T @ kk
             Pm = 0.5 * (Pn + Pn.T)
             pv = pn
-        dv = np.empty((H, nu))
-        dx = np.zeros((H, nx))
-        z = np.zeros(nz)
-        for k in range(H):
-            dv[k] = K[k] @ z + kf[k]
-            dx[k] = z[:nx]
-            z = np.concatenate([b["A"][k] @ z[:nx] + b["B"][k] @ dv[k], dv[k]])
-        return dv, dx
+        return _riccati_forward(K, kf, b["A"], b["B"])
 
     def riccati_step(self, v0, P, lb, ub) -> tuple[np.ndarray | None, dict]:
         """Riccati solution if it violates no bound and no linearised constraint, else None.
@@ -569,25 +635,84 @@ class StructuredNMPC(FullNMPC):
         info["qp_return_status"] = str(st.get("return_status", ""))
         return dv, SolveStatus.FAILED if not np.all(np.isfinite(dv)) else _hpipm_status(st), info
 
+    def ipm_solve(self, v0, P, lb, ub, blocks: dict | None = None):
+        """The constrained QP by the Riccati interior point (radopt.mpc.qp_ipm): (dv, status,
+        info)."""
+        from radopt.mpc.qp_ipm import solve_stage_qp
+
+        b = self._evaluate_stages(v0, P) if blocks is None else blocks
+        H, nu = self.H, self.nu
+        lv = (lb - v0).reshape(H, nu)
+        uv = (ub - v0).reshape(H, nu)
+        lg = self._lbg.reshape(H, -1)
+        ug = self._ubg.reshape(H, -1)
+        r = solve_stage_qp(b, lv, uv, lg, ug, self.riccati_factor, self.riccati_rhs)
+        info = {"qp_iterations": r.iterations, "qp_mu": r.mu}
+        ok = np.all(np.isfinite(r.dv))
+        if not ok:
+            return r.dv.ravel(), SolveStatus.FAILED, info
+        return r.dv.ravel(), SolveStatus.OPTIMAL if r.converged else SolveStatus.INACCURATE, info
+
+    def _constrained_route(self) -> str:
+        if self.qp_solver != "auto":
+            return self.qp_solver
+        return "condensed" if self.H <= AUTO_CONDENSED_MAX_HORIZON else "ipm"
+
     def _rti_step(self, v0, P, lb, ub, info: dict) -> tuple[np.ndarray, SolveStatus]:
         ctx = _single_thread() if self._single_thread else nullcontext()
         with ctx:
-            dv = None
+            dv, b = None, None
+            status = SolveStatus.OPTIMAL
             if self.riccati_first:
                 dv, rinfo = self.riccati_step(v0, P, lb, ub)
+                b = self._last_blocks
                 info.update(rinfo)
-                status = SolveStatus.OPTIMAL
+            route = self._constrained_route()
             if dv is not None:
                 pass
-            elif self.qp_solver == "hpipm":
+            elif route == "hpipm":
                 dv, status, qinfo = self.structured_qp_solve(v0, P, lb, ub)
                 info.update(qinfo)
+            elif route == "ipm":
+                dv, status, qinfo = self.ipm_solve(v0, P, lb, ub, blocks=b)
+                info.update(qinfo)
             else:
-                Hm, f, Jg, bl, bu = self.condensed_qp(v0, P, lb, ub)
+                Hm, f, Jg, bl, bu = self.condensed_qp(v0, P, lb, ub, blocks=b)
                 dv, status, qinfo = screened_daqp(Hm, f, Jg, bl, bu, self.screen)
                 info.update(qinfo)
         v = np.clip(v0 + np.asarray(dv), lb, ub) if status.usable else v0
         return v, status
+
+
+def pair_sparse(sp: ca.Sparsity, m: AttitudeModel) -> bool:
+    """True if the thermal rows of d x_k+1 / d(x_k, v_k) (sparsity sp) see only their own pair.
+
+    Row Ta_i or Tb_i may depend on Ta_i, Tb_i and the pair's current v_i, nothing else: the
+    structure the condensed route relies on.
+    """
+    lay, n, nx = m.layout, m.n_pairs, m.nx
+    rows, cols = (np.asarray(a) for a in sp.get_triplet())
+    pair_of = np.full(nx + m.nu, -1)
+    pair_of[np.arange(nx)[lay.T_a]] = np.arange(n)
+    pair_of[np.arange(nx)[lay.T_b]] = np.arange(n)
+    pair_of[nx : nx + n] = np.arange(n)
+    thermal = (rows < nx) & (pair_of[rows] >= 0)
+    return bool(np.all(pair_of[cols[thermal]] == pair_of[rows[thermal]]))
+
+
+def _riccati_forward(K, kf, A, B) -> tuple[np.ndarray, np.ndarray]:
+    """The forward pass: dv_k = K_k z_k + kf_k, z_0 = 0, z_k+1 = (A_k dx_k + B_k dv_k, dv_k)."""
+    H, nu = kf.shape
+    nx = A.shape[1]
+    dv = np.empty((H, nu))
+    dx = np.zeros((H, nx))
+    z = np.zeros(nx + nu)
+    for k in range(H):
+        dv[k] = K[k] @ z + kf[k]
+        dx[k] = z[:nx]
+        z[:nx] = A[k] @ z[:nx] + B[k] @ dv[k]
+        z[nx:] = dv[k]
+    return dv, dx
 
 
 def _chol_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:

@@ -77,13 +77,18 @@ def _torque_level_common(sc: MpcScenario) -> dict[str, Any]:
 
 
 def make_controller(sc: MpcScenario, name: str) -> Controller:
-    """Controller by name: full | full-ms | full-ipopt | torque | pd."""
+    """Controller by name: full | full-dense | full-ipopt | torque | pd.
+
+    full: the thermal NMPC (RTI) with stage-wise compiled derivatives and a structured QP;
+    full-dense: the same NLP and RTI through one dense Jacobian and the condensed QP (the
+    reference route); full-ipopt: the same NLP solved by IPOPT every step.
+    """
     m, p, dt = sc.model, sc.controller_params, sc.dt_s
     common = _torque_level_common(sc)
-    if name in ("full", "full-ipopt"):
-        mode = "rti" if name == "full" else "ipopt"
+    if name in ("full-dense", "full-ipopt"):
+        mode = "rti" if name == "full-dense" else "ipopt"
         return FullNMPC(m, p, sc.nmpc, mode=mode, control_dt_s=dt)
-    if name == "full-ms":  # the same NLP, stage-wise derivatives and a structured QP
+    if name == "full":
         from radopt.mpc.nmpc_structured import StructuredNMPC
 
         return StructuredNMPC(m, p, sc.nmpc, control_dt_s=dt)
@@ -93,7 +98,9 @@ def make_controller(sc: MpcScenario, name: str) -> Controller:
         return PDController(m, p, dt, **sc.pd, **common)
     from radopt.errors import InputError
 
-    raise InputError(f"unknown controller {name!r}; one of full, full-ms, full-ipopt, torque, pd")
+    raise InputError(
+        f"unknown controller {name!r}; one of full, full-dense, full-ipopt, torque, pd"
+    )
 
 
 def pointing_error_arcsec(q: np.ndarray, ref) -> float:

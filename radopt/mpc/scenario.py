@@ -37,7 +37,7 @@ from radopt.scenario import (
     resolve_spacecraft,
 )
 
-CONTROLLERS = ("full", "full-ms", "full-ipopt", "torque", "pd")
+CONTROLLERS = ("full", "full-dense", "full-ipopt", "torque", "pd")
 """Controllers a scenario can be flown with (docs/mpc.md)."""
 COMPARED_CONTROLLERS = ("full", "torque", "pd")
 """The ones `compare-controllers` flies unless told otherwise (full-ipopt is the slow reference)."""
@@ -117,6 +117,21 @@ KEYS: dict[str, Key] = {
     **LIMIT_KEYS,
     # [nmpc]
     "nmpc.horizon": Key("integer", "prediction horizon", "intervals", 2, 200, 10, ceiling=True),
+    "nmpc.horizon_s": Key(
+        "number",
+        "prediction horizon as a time: a whole number of dt_s (instead of horizon)",
+        "s",
+        0.0,
+        1e5,
+        doc_default="horizon x dt_s",
+        lo_open=True,
+    ),
+    "nmpc.codegen": Key(
+        "boolean",
+        "compile the full NMPC's stage function to C (cached on disk; the CasADi virtual "
+        "machine if false or if no C compiler is found)",
+        default=True,
+    ),
     "nmpc.dt_s": Key(
         "number",
         "model interval: a whole multiple of problem.dt_s",
@@ -375,6 +390,8 @@ def load_scenario(
     nm.unknown_keys(
         {
             "horizon",
+            "horizon_s",
+            "codegen",
             "dt_s",
             "substeps",
             "w_attitude",
@@ -395,8 +412,28 @@ def load_scenario(
             f"must be a whole multiple of the control interval problem.dt_s = {dt:g} s, "
             f"got {dt_model!r}",
         )
+    horizon = nm.key(KEYS, "nmpc.horizon")
+    if nm.has("horizon_s"):
+        if nm.has("horizon"):
+            raise nm.fail("horizon_s", "give horizon (intervals) or horizon_s (seconds), not both")
+        h_s = nm.key(KEYS, "nmpc.horizon_s")
+        n_h = h_s / dt_model
+        if abs(n_h - round(n_h)) > 1e-9 * n_h or round(n_h) < 2:
+            raise nm.fail(
+                "horizon_s",
+                f"must be a whole number (at least 2) of model intervals dt_s = {dt_model:g} s, "
+                f"got {h_s!r}",
+            )
+        horizon = int(round(n_h))
+        h_max = int(KEYS["nmpc.horizon"].hi or 0)
+        if horizon > h_max:
+            raise nm.fail(
+                "horizon_s",
+                f"{h_s:g} s is {horizon} intervals of {dt_model:g} s; at most {h_max}",
+            )
     nmpc = NmpcSettings(
-        horizon=nm.key(KEYS, "nmpc.horizon"),
+        horizon=horizon,
+        codegen=nm.key(KEYS, "nmpc.codegen"),
         dt_s=dt_model,
         substeps=nm.key(KEYS, "nmpc.substeps"),
         # the attitude and rate errors that cost one unit: match them to what the sensing

@@ -148,6 +148,12 @@ KEYS: dict[str, Key] = {
         0,
     ),
     "solver.file_print_level": Key("integer", "detail of <out>/ipopt.log", "", 0, 12, 5),
+    "solver.compiled": Key(
+        "boolean",
+        "radopt's own key: the NLP's Jacobian and Hessian by compiled, structure-exploiting "
+        "functions (false: CasADi's own, the reference route; `radopt solve --uncompiled`)",
+        default=True,
+    ),
     "solver.max_wall_time_s": Key(
         "number",
         "wall-clock limit of each IPOPT solve (IPOPT max_wall_time; `radopt solve "
@@ -202,6 +208,7 @@ class OcpProblem:
     threads: int = 1  # threads the interval function is mapped over ([grid] threads)
     thermal_lag_s: float | None = None  # time-guess lag, s ([grid]); None: from the spacecraft
     time_limit_s: float | None = None  # IPOPT wall-clock limit ([solver] max_wall_time_s)
+    compiled: bool = True  # compiled structured derivatives ([solver] compiled; solve_ocp)
     source: str = ""  # the problem file read (summary.json's limits and provenance)
 
     @property
@@ -317,7 +324,8 @@ def load_ocp(path: str | Path) -> OcpProblem:
     threads = grid.key(KEYS, "grid.threads") or (os.cpu_count() or 1)
     method = grid.key(KEYS, "grid.method")
     sol = root.sub("solver", required=False)
-    opts = {k: v for k, v in sol.data.items() if k != "max_wall_time_s"}
+    opts = {k: v for k, v in sol.data.items() if k not in ("max_wall_time_s", "compiled")}
+    compiled = sol.key(KEYS, "solver.compiled")
     time_limit = (
         sol.key(KEYS, "solver.max_wall_time_s", None) if sol.has("max_wall_time_s") else None
     )
@@ -362,6 +370,7 @@ def load_ocp(path: str | Path) -> OcpProblem:
             grid.key(KEYS, "grid.thermal_lag_s", None) if grid.has("thermal_lag_s") else None
         ),
         time_limit_s=time_limit,
+        compiled=compiled,
     )
 
 
@@ -455,7 +464,8 @@ def check_ipopt_options(r, opts: dict) -> None:
                 near = difflib.get_close_matches(key, COMMON_IPOPT_OPTIONS, n=1)
                 hint = f"; did you mean {near[0]!r}?" if near else ""
                 raise r.fail(
-                    key, f"not an IPOPT option{hint} (radopt's own key: max_wall_time_s)"
+                    key,
+                    f"not an IPOPT option{hint} (radopt's own keys: max_wall_time_s, compiled)",
                 ) from None
             if "type mismatch" in text:
                 raise r.fail(key, f"wrong type for this IPOPT option: {val!r}") from None

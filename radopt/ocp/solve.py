@@ -22,6 +22,11 @@ from radopt.ocp.feasibility import (
 )
 from radopt.ocp.problem import OcpProblem, check_problem
 from radopt.ocp.progress import SolveProgress, attach_progress
+from radopt.ocp.structured import (
+    IntervalDerivatives,
+    interval_derivatives,
+    nlp_derivative_functions,
+)
 from radopt.ocp.transcription import (
     Transcription,
     build,
@@ -148,6 +153,8 @@ class OcpResult:
     solver_status: str = ""
     starts: tuple[dict, ...] = ()  # every IPOPT start (Start.to_dict), the kept one marked
     notes: tuple[str, ...] = ()  # e.g. the pre-check's tight-time-budget note
+    derivatives: str = "casadi"  # "compiled", "interpreted" (structured, no compiler), "casadi"
+    compile_time_s: float = 0.0  # code generation + C compiler time of this solve, s (0: cached)
 
     @property
     def outcome(self) -> str:
@@ -193,10 +200,15 @@ def _run(
     *,
     stage: str = "solve",
     progress: Callable[[SolveProgress], None] | None = None,
+    derivs: IntervalDerivatives | None = None,
 ):
-    tr.opti.solver(
-        "ipopt", {"print_time": False, "error_on_fail": False}, _ipopt_options(p, log_file)
-    )
+    opts: dict[str, Any] = {"print_time": False, "error_on_fail": False}
+    if derivs is not None:  # the structured (compiled) Jacobian and Hessian of the same NLP
+        try:
+            opts.update(nlp_derivative_functions(p, tr, derivs))
+        except ValueError:  # an NLP whose structure they do not cover: CasADi's own
+            pass
+    tr.opti.solver("ipopt", opts, _ipopt_options(p, log_file))
     if progress is not None:
         attach_progress(tr, stage, progress)
     t0 = time.perf_counter()
@@ -294,9 +306,11 @@ def _start_log(log_file: Path, k: int) -> Path:
     return log_file.with_name(f"{log_file.stem}_start{k + 1}{log_file.suffix}")
 
 
-def _start(p: OcpProblem, tr: Transcription, log_file, guess: str, stage: str, progress) -> Start:
+def _start(
+    p: OcpProblem, tr: Transcription, log_file, guess: str, stage: str, progress, derivs=None
+) -> Start:
     """Solve tr once and read its point (the last iterate when IPOPT failed)."""
-    sol, wall, stats = _run(p, tr, log_file, stage=stage, progress=progress)
+    sol, wall, stats = _run(p, tr, log_file, stage=stage, progress=progress, derivs=derivs)
     status_txt = str(stats.get("return_status", ""))
     status = status_from_ipopt(status_txt)
     if status.usable and (sol is None or not stats.get("success", False)):
@@ -325,7 +339,7 @@ def _start(p: OcpProblem, tr: Transcription, log_file, guess: str, stage: str, p
     )
 
 
-def _two_phase(p, T_guess, eig, t_min, guess, log_file, what, stage, progress) -> Start:
+def _two_phase(p, T_guess, eig, t_min, guess, log_file, what, stage, progress, derivs) -> Start:
     """One start. The thermal actuator's is solved in two phases: first with only the net
     torque zero at the final instant (the old terminal condition, which IPOPT finds easily),
     then with every pair quiescent (dT = 0) from that point. Asked for directly, the quiescent
@@ -333,16 +347,16 @@ def _two_phase(p, T_guess, eig, t_min, guess, log_file, what, stage, progress) -
     it takes 66 + 20 iterations. Phase 1's IPOPT log is <log stem>_phase1<suffix>."""
     if p.model.actuator != "thermal":
         tr = build(p, T_guess, eigenaxis=eig, t_min_s=t_min, guess=guess)
-        return _start(p, tr, log_file, what, stage, progress)
+        return _start(p, tr, log_file, what, stage, progress, derivs)
     lf1 = (
         None if log_file is None else log_file.with_name(f"{log_file.stem}_phase1{log_file.suffix}")
     )
     tr = build(p, T_guess, eigenaxis=eig, t_min_s=t_min, guess=guess, quiescent=False)
-    first = _start(p, tr, lf1, what, f"{stage}, phase 1 (net torque)", progress)
+    first = _start(p, tr, lf1, what, f"{stage}, phase 1 (net torque)", progress, derivs)
     if not first.ok:
         return first
     tr = build(p, first.T, eigenaxis=eig, t_min_s=t_min, guess=(first.X, first.U))
-    second = _start(p, tr, log_file, what, f"{stage}, phase 2 (quiescent)", progress)
+    second = _start(p, tr, log_file, what, f"{stage}, phase 2 (quiescent)", progress, derivs)
     return replace(
         second, wall=first.wall + second.wall, iterations=first.iterations + second.iterations
     )
@@ -361,12 +375,16 @@ def solve_ocp(
     log_file: Path | None = None,
     diagnose: bool = True,
     progress: Callable[[SolveProgress], None] | None = None,
+    compiled: bool | None = None,
 ) -> OcpResult:
     """Solve p; re-simulate the optimal currents on the plant; diagnose if it fails.
 
     A free slew is solved from a guess off the eigenaxis (symmetry_breaking_guess), and once
     more about the other perpendicular axis when that plan lies on the eigenaxis; the better
     is kept (OcpResult.starts). progress, if given, is called at every IPOPT iteration.
+    compiled (default: the problem's [solver] compiled, true) evaluates the NLP's Jacobian and
+    Hessian by compiled, structure-exploiting functions (radopt.ocp.structured); False keeps
+    CasADi's own (the reference route). Same NLP, same optimum.
     """
     check_problem(p)
     if is_null_maneuver(p):
@@ -394,6 +412,7 @@ def solve_ocp(
     t_min = None if bound is None else bound.lower_s
     free_slew = p.maneuver == "slew" and not eig
     axes = perpendicular_axes(p) if free_slew else ()
+    derivs, deriv_note = _derivatives(p, p.compiled if compiled is None else compiled)
     starts: list[Start] = []
     for k, axis in enumerate(axes or (None,)):
         # a free slew starts off the eigenaxis (its symmetric guess can be a stationary point);
@@ -405,7 +424,7 @@ def solve_ocp(
         what = "eigenaxis" if axis is None else f"off-eigenaxis about {np.round(axis, 4).tolist()}"
         stage = ("eigenaxis" if eig else "solve") + (f", start {k + 1}" if axes else "")
         lf = log_file if (k == 0 or log_file is None) else _start_log(log_file, k)
-        starts.append(_two_phase(p, T_guess, eig, t_min, guess, lf, what, stage, progress))
+        starts.append(_two_phase(p, T_guess, eig, t_min, guess, lf, what, stage, progress, derivs))
         if starts[0].status_txt == "Not_Started":
             return _result_without_solve(
                 p,
@@ -454,8 +473,27 @@ def solve_ocp(
         diagnosis=diagnosis,
         solver_status=status_txt,
         starts=tuple({**st.to_dict(), "kept": st is best} for st in starts) if axes else (),
-        notes=() if note is None else (note,),
+        notes=tuple(n for n in (note, deriv_note) if n),
+        derivatives=_derivatives_word(derivs),
+        compile_time_s=0.0 if derivs is None else derivs.compile_time_s,
     )
+
+
+def _derivatives(p: OcpProblem, compiled: bool) -> tuple[IntervalDerivatives | None, str]:
+    """The structured derivative functions (None: CasADi's own) and a note when the compiled
+    route could not be had (no compiler: the same functions interpreted)."""
+    if not compiled:
+        return None, ""
+    d = interval_derivatives(p, compiled=True)
+    if d.compiled:
+        return d, ""
+    return d, f"derivatives not compiled ({d.note}): structured functions interpreted (slower)"
+
+
+def _derivatives_word(d: IntervalDerivatives | None) -> str:
+    if d is None:
+        return "casadi"
+    return "compiled" if d.compiled else "interpreted"
 
 
 NO_BETTER_THAN_EIGENAXIS = 1e-3

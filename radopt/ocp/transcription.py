@@ -215,48 +215,60 @@ class Transcription:
     U: ca.MX
     scaling: Scaling
     slacks: dict  # limit group -> relative slack variable (elastic problems only)
+    map_inputs: tuple = ()  # the mapped interval function's inputs and outputs (MX), for the
+    map_outputs: tuple = ()  # structured derivatives (radopt.ocp.structured)
 
 
-def interval_function(p: OcpProblem, sc: Scaling, method: str) -> tuple[ca.Function, int, int]:
-    """SX function of one interval in scaled variables, mapped over all intervals later.
+def path_limits(p: OcpProblem) -> list[float]:
+    """The limits path_rows scales by: [dT_max K, P_max W, Kn_high, Kn_low]."""
+    lim = p.limits
+    return [lim.dT_max_K, lim.power_max_W, lim.knudsen[1], lim.knudsen[0]]
 
-    Inputs (z_k, v_k, T[, collocation states]); outputs the scaled state at the interval end
-    (shooting) or the collocation defects, and the path values at every checked point:
-    per point [(T_a - T_b)/dT_max (n), power/P_max (1), Kn/Kn_high (n), Kn/Kn_low (n)].
+
+def path_rows(p: OcpProblem, xp, u, pv, limits=None) -> list:
+    """Path values at one point, scaled by their limits (empty for the ideal actuator):
+    [(T_a - T_b)/dT_max (n), power/P_max (1), Kn/Kn_high (n), Kn/Kn_low (n)].
+
+    limits: path_limits(p) (the default) or symbols of them (the compiled derivatives)."""
+    m = p.model
+    if m.actuator != "thermal":
+        return []
+    dT_max, P_max, kn_hi, kn_lo = path_limits(p) if limits is None else limits
+    y = m.outputs(xp, u, pv)
+    names = m.output_names
+    kn = y[names.index("knudsen")]
+    return [
+        m.layout.dT_K(xp) / dT_max,
+        y[names.index("power_W")] / P_max,
+        kn / kn_hi,
+        kn / kn_lo,
+    ]
+
+
+def interval_outputs(
+    p: OcpProblem, xo, xs, us, method: str, ins: list, consts: tuple | None = None
+) -> list:
+    """Outputs of one interval in scaled variables: [z_end, path rows(, collocation defects)].
+
+    ins = [z, v, T(, zc)] (SX); the scaling xo, xs (nx), us (nu) may be numbers (DM) or SX
+    symbols, and so may consts = (1/N, path_limits, model parameters), p's when None: the
+    compiled derivatives take them as inputs (radopt.ocp.structured), so one library serves
+    every phase, grid length and problem on the same spacecraft and sub-steps.
     """
     m, N, M = p.model, p.intervals, p.substeps
-    z = ca.SX.sym("z", m.nx)
-    v = ca.SX.sym("v", m.nu)
-    T = ca.SX.sym("T")
-    xo, xs = ca.DM(sc.x_off), ca.DM(sc.x_sc)
+    z, v, T = ins[:3]
     x = xo + xs * z
-    u = ca.DM(sc.u_sc) * v
-    h = T / N
-    pv = ca.DM(p.params.to_vector())
-    thermal = m.actuator == "thermal"
-    lim = p.limits
-
-    def path_vals(xp):
-        if not thermal:
-            return []
-        y = m.outputs(xp, u, pv)
-        names = m.output_names
-        kn = y[names.index("knudsen")]
-        return [
-            m.layout.dT_K(xp) / lim.dT_max_K,
-            y[names.index("power_W")] / lim.power_max_W,
-            kn / lim.knudsen[1],
-            kn / lim.knudsen[0],
-        ]
-
+    u = us * v
+    if consts is None:
+        h, limits, pv = T / N, None, ca.DM(p.params.to_vector())
+    else:
+        h, limits, pv = T * consts[0], consts[1], consts[2]
     if method == "multiple_shooting":
         Phi = rk4_step(m.f, m.nx, m.nu, m.np, M)
         x_end, x_sub = Phi(x, u, pv, h)
         pts = [x] + [x_sub[:, j] for j in range(M)]
-        rows = sum((path_vals(xp) for xp in pts), [])
-        outs = [(x_end - xo) / xs, ca.vertcat(*rows) if rows else ca.SX.zeros(0)]
-        fun = ca.Function("interval", [z, v, T], outs)
-        return fun, len(pts), 0
+        rows = sum((path_rows(p, xp, u, pv, limits) for xp in pts), [])
+        return [(x_end - xo) / xs, ca.vertcat(*rows) if rows else ca.SX.zeros(0)]
     degree = 3
     tau = np.append(0, ca.collocation_points(degree, "legendre"))
     C = np.zeros((degree + 1, degree + 1))
@@ -270,7 +282,7 @@ def interval_function(p: OcpProblem, sc: Scaling, method: str) -> tuple[ca.Funct
         dcoeff = np.polyder(coeff)
         for r in range(degree + 1):
             C[j, r] = dcoeff(tau[r])
-    zc = ca.SX.sym("zc", m.nx, degree)
+    zc = ca.reshape(ins[3], m.nx, degree)
     xc = ca.repmat(xo, 1, degree) + ca.repmat(xs, 1, degree) * zc
     defects = []
     x_end = D[0] * x
@@ -281,10 +293,25 @@ def interval_function(p: OcpProblem, sc: Scaling, method: str) -> tuple[ca.Funct
         defects.append((h * m.f(xc[:, j - 1], u, pv) - xp) / xs)
         x_end = x_end + D[j] * xc[:, j - 1]
     pts = [x] + [xc[:, j] for j in range(degree)]
-    rows = sum((path_vals(xp) for xp in pts), [])
-    outs = [(x_end - xo) / xs, ca.vertcat(*rows) if rows else ca.SX.zeros(0), ca.vertcat(*defects)]
-    fun = ca.Function("interval", [z, v, T, ca.reshape(zc, -1, 1)], outs)
-    return fun, len(pts), degree
+    rows = sum((path_rows(p, xp, u, pv, limits) for xp in pts), [])
+    return [(x_end - xo) / xs, ca.vertcat(*rows) if rows else ca.SX.zeros(0), ca.vertcat(*defects)]
+
+
+def interval_function(p: OcpProblem, sc: Scaling, method: str) -> tuple[ca.Function, int, int]:
+    """SX function of one interval in scaled variables, mapped over all intervals later.
+
+    Inputs (z_k, v_k, T[, collocation states]); outputs the scaled state at the interval end
+    (shooting) or the collocation defects, and the path values at every checked point:
+    per point [(T_a - T_b)/dT_max (n), power/P_max (1), Kn/Kn_high (n), Kn/Kn_low (n)].
+    """
+    m = p.model
+    ins = [ca.SX.sym("z", m.nx), ca.SX.sym("v", m.nu), ca.SX.sym("T")]
+    degree = 0 if method == "multiple_shooting" else 3
+    if degree:
+        ins.append(ca.SX.sym("zc", m.nx * degree))
+    outs = interval_outputs(p, ca.DM(sc.x_off), ca.DM(sc.x_sc), ca.DM(sc.u_sc), method, ins)
+    npts = (p.substeps if not degree else degree) + 1
+    return ca.Function("interval", ins, outs), npts, degree
 
 
 def build(
@@ -358,10 +385,12 @@ def build(
     if degree:
         Zc = opti.variable(m.nx * degree, N)
         opti.set_initial(Zc, np.repeat(Zg[:, :N], degree, axis=0))
-        z_end, P, defects = fmap(Z[:, :N], V, Trow, Zc)
+        map_in = (Z[:, :N], V, Trow, Zc)
+        z_end, P, defects = map_out = fmap(*map_in)
         opti.subject_to(ca.vec(defects) == 0)
     else:
-        z_end, P = fmap(Z[:, :N], V, Trow)
+        map_in = (Z[:, :N], V, Trow)
+        z_end, P = map_out = fmap(*map_in)
     opti.subject_to(ca.vec(Z[:, 1:] - z_end) == 0)
     powers = None
     if thermal:
@@ -428,4 +457,4 @@ def build(
         opti.set_initial(s_pk, 0.5)
         J = s_pk + reg
     opti.minimize(J)
-    return Transcription(opti, Z, V, tz, T, X, U, sc, slacks)
+    return Transcription(opti, Z, V, tz, T, X, U, sc, slacks, map_in, tuple(map_out))
