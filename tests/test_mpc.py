@@ -184,3 +184,40 @@ def test_hold_srp_target():
     # docs/mpc.md: 0.0007 arcsec RMS over the 20 min (measured 0.00070); the first 3 min,
     # which hold the initial transient (max 0.008 arcsec), measure 0.0018: bounds within 3x
     assert run.summary["pointing_rms_arcsec"] <= (0.005 if SHORT else 0.002)
+
+
+def test_cli_bench_horizon_sweep_options(capsys, tmp_path):
+    """--horizons, --sweep-steps, --dense-max-horizon and --plot: the sweep's points, the
+    skipped dense horizon, the exponent from the points and the figure."""
+    png = tmp_path / "sweep.png"
+    rc = main(
+        [
+            "bench",
+            "mpc",
+            "--steps",
+            "2",
+            "--ipopt-steps",
+            "2",
+            "--horizons",
+            "3,6",
+            "--sweep-steps",
+            "3",
+            "--dense-max-horizon",
+            "3",
+            "--plot",
+            str(png),
+            "--json",
+        ]
+    )
+    d = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    sw = d["horizon_sweep"]
+    assert sw["horizons"] == [3, 6] and sw["steps"] == 3
+    assert [p["horizon"] for p in sw["structured"]] == [3, 6]
+    assert sw["dense"][1] == {"horizon": 6, "skipped": True}
+    assert all(p["steps"] == 2 for p in sw["structured"])  # 3 flown, the first left out
+    t3, t6 = (p["step_median_ms"] for p in sw["structured"])
+    assert sw["structured_exponent"] == pytest.approx(np.log(t6 / t3) / np.log(2.0))
+    assert "dense_exponent" not in sw  # one dense point only
+    assert all(p["step_max_ms"] >= p["step_median_ms"] for p in sw["structured"])
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
