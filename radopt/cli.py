@@ -900,7 +900,7 @@ def _add_mpc(sub: argparse._SubParsersAction) -> None:
     bm.add_argument("--peers", action="store_true", help="also run the peers (HPIPM route, ...)")
     bm.add_argument(
         "--busy",
-        type=int,
+        type=_int_arg(0, 64),
         default=0,
         metavar="K",
         help="also time the full NMPC with K CPU-bound processes running (e.g. 2)",

@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -27,10 +29,17 @@ compiles several times faster."""
 
 def cache_dir(kind: str = "nmpc") -> Path:
     """Where compiled libraries of one kind ("nmpc", "ocp") are kept: $RADOPT_CACHE/<kind>,
-    else the user's cache directory ($XDG_CACHE_HOME or ~/.cache)/radopt/<kind>."""
+    else the user's cache directory ($XDG_CACHE_HOME or ~/.cache)/radopt/<kind>; without any
+    of these (no home directory), a radopt folder in the system's temporary directory."""
     env = os.environ.get("RADOPT_CACHE")
-    base = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return (base if env else base / "radopt") / kind
+    if env:
+        return Path(env) / kind
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    try:
+        base = Path(xdg) if xdg else Path.home() / ".cache"
+    except RuntimeError:  # no HOME and no password entry
+        base = Path(tempfile.gettempdir())
+    return base / "radopt" / kind
 
 
 def find_compiler() -> tuple[str | None, str]:
@@ -67,45 +76,89 @@ def compile_functions(
 ) -> Compiled:
     """fs compiled into one shared library <cache>/<name>_<hash>.so and loaded back (by name).
 
-    The hash covers the generated source, the flags and the CasADi version. A compiler error or
-    a missing compiler gives Compiled(functions=None, note=<why>); nothing is raised.
+    The hash covers the generated source, the flags, the CasADi version and the platform (a
+    cache shared between machines never loads another architecture's library). A missing or
+    failing compiler, an unwritable cache or a library that does not load (a corrupt file is
+    deleted and built once more) give Compiled(functions=None, note=<why>); nothing is raised.
     """
     t0 = time.perf_counter()
+    src = generated_source(fs, name)
+    lib = library_path(src, name, kind, flags)
+
+    def failed(why: str) -> Compiled:
+        return Compiled(None, None, False, time.perf_counter() - t0, why)
+
+    cached = lib.is_file()
+    for attempt in range(2):
+        if not lib.is_file():
+            why = _build(src, name, lib, flags)
+            if why:
+                return failed(why)
+        try:
+            loaded = tuple(ca.external(f.name(), str(lib)) for f in fs)
+        except RuntimeError as exc:  # truncated, corrupt or foreign: drop it, build once more
+            lib.unlink(missing_ok=True)
+            if attempt:
+                return failed(f"the compiled library {lib} does not load: {_first_line(exc)}")
+            cached = False
+            continue
+        return Compiled(loaded, lib, cached, time.perf_counter() - t0)
+    raise AssertionError("unreachable")
+
+
+def generated_source(fs: list[ca.Function], name: str) -> str:
+    """The C source CasADi generates for fs in one file <name>.c."""
     with tempfile.TemporaryDirectory() as tmp:
         c_name = f"{name}.c"
         cg = ca.CodeGenerator(c_name, {"with_header": False})
         for f in fs:
             cg.add(f)
         cg.generate(tmp + os.sep)
-        src = Path(tmp, c_name).read_text()
-    key = hashlib.sha256("\n".join([src, *flags, ca.__version__]).encode()).hexdigest()[:16]
-    d = cache_dir(kind)
-    lib = d / f"{name}_{key}.so"
-    cached = lib.is_file()
-    if not cached:
-        cc, why = find_compiler()
-        if cc is None:
-            return Compiled(None, None, False, time.perf_counter() - t0, why)
-        d.mkdir(parents=True, exist_ok=True)
-        c_file = d / f"{name}_{key}.c"
-        c_file.write_text(src)
-        tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
-        try:
-            r = subprocess.run(
-                [cc, *flags, "-fPIC", "-shared", str(c_file), "-o", str(tmp_lib), "-lm"],
-                capture_output=True,
-                text=True,
-                check=False,
-            )
-        except OSError as exc:  # the compiler vanished or cannot run
-            return Compiled(None, None, False, time.perf_counter() - t0, f"{cc}: {exc}")
-        if r.returncode != 0:
-            first = (r.stderr.strip().splitlines() or ["no message"])[0]
-            return Compiled(None, None, False, time.perf_counter() - t0, f"{cc} failed: {first}")
-        os.replace(tmp_lib, lib)  # atomic: a concurrent run sees the whole library or none
-        c_file.unlink(missing_ok=True)  # megabytes, regenerated from the functions if needed
-    loaded = tuple(ca.external(f.name(), str(lib)) for f in fs)
-    return Compiled(loaded, lib, cached, time.perf_counter() - t0)
+        return Path(tmp, c_name).read_text()
+
+
+def library_path(src: str, name: str, kind: str, flags: tuple[str, ...] = DEFAULT_FLAGS) -> Path:
+    """Where the library of src is cached: <cache_dir(kind)>/<name>_<hash>.so, the hash over the
+    source, the flags, the CasADi version and the platform."""
+    tag = [src, *flags, ca.__version__, sys.platform, platform.machine()]
+    key = hashlib.sha256("\n".join(tag).encode()).hexdigest()[:16]
+    return cache_dir(kind) / f"{name}_{key}.so"
+
+
+def _first_line(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return lines[0] if lines else type(exc).__name__
+
+
+def _build(src: str, name: str, lib: Path, flags: tuple[str, ...]) -> str:
+    """Compile src into lib; "" on success, else why not. The compiler works in a private
+    temporary directory and the library is moved into place atomically, so concurrent builds
+    of one library (campaign workers on a cold cache) neither clash nor see a partial file."""
+    cc, why = find_compiler()
+    if cc is None:
+        return why
+    try:
+        lib.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=lib.parent, prefix=".build-") as tmp:
+            c_file = Path(tmp, f"{name}.c")
+            c_file.write_text(src)
+            out = Path(tmp, lib.name)
+            try:
+                r = subprocess.run(
+                    [cc, *flags, "-fPIC", "-shared", str(c_file), "-o", str(out), "-lm"],
+                    capture_output=True,
+                    text=True,
+                    check=False,
+                )
+            except OSError as exc:  # the compiler vanished or cannot run
+                return f"{cc}: {exc}"
+            if r.returncode != 0:
+                first = (r.stderr.strip().splitlines() or ["no message"])[0]
+                return f"{cc} failed: {first}"
+            os.replace(out, lib)  # atomic: a concurrent run sees the whole library or none
+    except OSError as exc:  # the cache cannot be written (read-only, full, no permission)
+        return f"cannot write the compile cache {lib.parent}: {exc}"
+    return ""
 
 
 @dataclass(frozen=True)
@@ -140,4 +193,6 @@ __all__ = [
     "compile_function",
     "compile_functions",
     "find_compiler",
+    "generated_source",
+    "library_path",
 ]

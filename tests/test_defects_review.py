@@ -450,6 +450,8 @@ def test_defect8_ocp_result_has_typed_fields(tmp_path):
         "diagnosis",
         "starts",  # issue 14: the IPOPT starts of a free slew, and the pre-check's notes
         "notes",
+        "derivatives",  # issue 13: compiled / interpreted / casadi, and the compile time
+        "compile_time_s",
     ]
     assert d["status"] == "solved"
     assert list(d["resim"]) == [

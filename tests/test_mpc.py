@@ -221,3 +221,14 @@ def test_cli_bench_horizon_sweep_options(capsys, tmp_path):
     assert "dense_exponent" not in sw  # one dense point only
     assert all(p["step_max_ms"] >= p["step_median_ms"] for p in sw["structured"])
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_cli_bench_busy_must_be_a_count(capsys):
+    # a negative count used to pass (truthy: no process started, "n_busy": -2 reported)
+    assert main(["bench", "mpc", "--busy", "-2"]) == 2  # argparse's one-line error
+    assert "--busy" in capsys.readouterr().err
+    from radopt.mpc.bench import bench_mpc
+    from radopt.mpc.scenario import load_scenario
+
+    with pytest.raises(ValueError, match="busy.*>= 0, got -2"):
+        bench_mpc(load_scenario("hold_srp", duration_s=4.0), busy=-2)

@@ -1,6 +1,7 @@
 """The full NMPC ("full", stage-wise): the same QP as the dense route, the same closed loop."""
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -210,7 +211,7 @@ def test_compiled_stage_equals_the_virtual_machine_and_is_shared_across_tunings(
         assert np.allclose(a, c, rtol=1e-10, atol=1e-12 * max(1.0, np.abs(a).max()))
 
 
-def test_no_compiler_falls_back_to_the_virtual_machine(monkeypatch, tmp_path):
+def test_no_compiler_falls_back_to_the_virtual_machine(monkeypatch, tmp_path, caplog):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setenv("RADOPT_CACHE", str(tmp_path / "cache"))
     sc = load_scenario("hold_srp", duration_s=60.0, estimator="truth")
@@ -218,6 +219,20 @@ def test_no_compiler_falls_back_to_the_virtual_machine(monkeypatch, tmp_path):
     s = StructuredNMPC(sc.model, sc.controller_params, nm, control_dt_s=sc.dt_s, codegen=True)
     assert not s.compiled and s.stage_library is None
     assert "no C compiler" in s.codegen_note
+    # never silent: a warning on the radopt logger and the run's summary say so
+    assert any("stage function not compiled" in r.getMessage() for r in caplog.records)
+    run = run_closed_loop(
+        load_scenario("hold_srp", duration_s=3.0, estimator="truth"),
+        s,
+        progress=False,
+        out_dir=tmp_path / "run",
+    )
+    b = run.summary["controller_build"]
+    assert b["stage_compiled"] is False and "no C compiler" in b["codegen_note"]
+    saved = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert saved["controller_build"] == b
+    header = json.loads((tmp_path / "run" / "log.jsonl").read_text().splitlines()[0])
+    assert header["controller_build"]["stage_compiled"] is False
 
 
 def test_pair_structure_check_sees_a_cross_pair_term():
@@ -296,3 +311,84 @@ def test_casadi_sqpmethod_peer_flies_the_same_loop():
     assert a.summary["pointing_rms_arcsec"] == pytest.approx(
         b.summary["pointing_rms_arcsec"], rel=1e-5
     )
+
+
+# -- failure paths: an interior point out of iterations, a failed factorisation, no plugin ------
+
+
+def test_interior_point_out_of_iterations_is_applied_only_within_the_limits(pair, monkeypatch):
+    """Cut off early, the interior point's iterate still breaks linearised limits: not_converged
+    (the supervisor's fallback flies), never applied as if solved; one iteration short of
+    convergence it is within them: inaccurate, usable."""
+    import radopt.mpc.qp_ipm as qp_ipm
+    from radopt.status import SolveStatus
+
+    sc, d, s = pair
+    v0, P, lb, ub = _point(sc, d, seed=2)
+    _, st, info = s.ipm_solve(v0, P, lb, ub)
+    assert st is SolveStatus.OPTIMAL and info["qp_violation"] < 1e-12
+    n = info["qp_iterations"]
+    full = qp_ipm.solve_stage_qp
+    for max_iter, want in ((2, SolveStatus.NOT_CONVERGED), (n - 1, SolveStatus.INACCURATE)):
+        monkeypatch.setattr(
+            qp_ipm, "solve_stage_qp", lambda *a, m=max_iter, **k: full(*a, max_iter=m, **k)
+        )
+        _, st, info = s.ipm_solve(v0, P, lb, ub)
+        assert st is want, (max_iter, info)
+        if want is SolveStatus.NOT_CONVERGED:
+            assert info["qp_violation"] > 1e-3 and not st.usable
+            # in the step: the iterate is not applied (the previous plan is returned, and the
+            # supervisor falls back on the status)
+            monkeypatch.setattr(s, "qp_solver", "ipm")
+            v, st_step = s._rti_step(v0, P, lb, ub, {})
+            assert st_step is SolveStatus.NOT_CONVERGED and np.array_equal(v, v0)
+            monkeypatch.setattr(s, "qp_solver", "auto")
+
+
+def test_interior_point_start_outside_a_box_containing_zero(pair):
+    """Increment boxes that exclude 0 (a lower bound above the linearisation point): the
+    start is rolled out through the dynamics, so the solution is still the dense QP's (with
+    the start's states left at 0 it was off by 1e-2 and reported optimal)."""
+    sc, d, s = pair
+    v0, P, lb, ub = _point(sc, d, seed=0)
+    lb2 = lb.copy()
+    i = np.flatnonzero(v0[: d.nu] + 0.3 < ub[: d.nu] - 0.2)
+    lb2[i] = v0[i] + 0.3  # dv_0 >= 0.3 for these pairs: 0 is outside their box
+    assert i.size > 5
+    dv_d, _ = _dense_solution(d, v0, P, lb2, ub)
+    dv_i, status, _ = s.ipm_solve(v0, P, lb2, ub)
+    assert status.usable
+    assert np.abs(dv_i - dv_d).max() < 1e-8 * max(1.0, np.abs(dv_d).max())
+
+
+def test_failed_riccati_factorisation_takes_the_constrained_route(pair, monkeypatch):
+    sc, d, s = pair
+    v0, P, lb, ub = _point(sc, d, seed=1, spread=0.05, offset_arcsec=0.2, dT_K=0.001)
+    dv_d, _ = _dense_solution(d, v0, P, lb, ub)
+
+    def singular(b):
+        raise np.linalg.LinAlgError("Riccati: stage 0 Hessian not positive definite")
+
+    monkeypatch.setattr(s, "riccati_solve", singular)
+    assert s.riccati_step(v0, P, lb, ub) == (None, {"qp_riccati": "factorisation failed"})
+    info: dict = {}
+    v, status = s._rti_step(v0, P, lb, ub, info)
+    assert status.usable and info["qp_riccati"] == "factorisation failed"
+    assert np.abs(v - np.clip(v0 + dv_d, lb, ub)).max() < 1e-8 * max(1.0, np.abs(dv_d).max())
+
+
+def test_auto_route_without_the_pair_structure_is_the_interior_point(pair, monkeypatch):
+    # the condensed route refuses a model without the pair structure; "auto" must not pick it
+    sc, d, s = pair
+    assert s.H <= 20 and s._constrained_route() == "condensed"
+    monkeypatch.setattr(s, "_pair_sparse", False)
+    assert s._constrained_route() == "ipm" and s.build_info["constrained_qp"] == "ipm"
+
+
+def test_hpipm_without_the_plugin_is_an_error(monkeypatch):
+    import casadi as ca
+
+    sc = load_scenario("hold_srp", duration_s=4.0, estimator="truth")
+    monkeypatch.setattr(ca, "has_conic", lambda name: False)
+    with pytest.raises(ValueError, match="qp='hpipm' needs CasADi's hpipm plugin"):
+        StructuredNMPC(sc.model, sc.controller_params, sc.nmpc, control_dt_s=sc.dt_s, qp="hpipm")

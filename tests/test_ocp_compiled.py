@@ -156,3 +156,20 @@ def test_problem_key_and_cli_flag_select_the_uncompiled_route(tmp_path, capsys, 
         d = json.loads(capsys.readouterr().out)
         assert rc == 0 and d["status"] == "solved"
         assert seen[-1] == word, (flags, seen)
+        assert d["derivatives"] == word  # summary.json / --json say which route ran
+
+
+def test_structured_route_that_does_not_fit_is_reported_as_casadi(tmp_path, monkeypatch):
+    # an NLP the structured functions do not cover runs on CasADi's derivatives: the result
+    # must say so (derivatives "casadi" and a note), not claim the compiled route
+    import radopt.ocp.solve as solve_mod
+
+    def refuse(*a, **k):
+        raise ValueError("an interval input mixes decision variables")
+
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))  # interpreted: no library built
+    monkeypatch.setattr(solve_mod, "nlp_derivative_functions", refuse)
+    a = solve_ocp(ideal(tmp_path))
+    assert a.outcome == "solved"
+    assert a.derivatives == "casadi" and a.to_dict()["derivatives"] == "casadi"
+    assert any("CasADi's own derivatives were used" in n for n in a.notes), a.notes

@@ -291,6 +291,8 @@ def bench_mpc(
     Each controller flies the first `steps` seconds of the scenario closed loop (IPOPT fewer,
     it is slow); the first step (set-up, JIT) is left out of the medians.
     """
+    if busy < 0:
+        raise ValueError(f"busy: the number of CPU-bound processes must be >= 0, got {busy}")
     out: dict = {"machine": machine_load()}
     runs = {
         "full_nmpc": ("full", steps),

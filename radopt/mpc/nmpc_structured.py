@@ -46,6 +46,7 @@ from radopt.compiled import cache_dir, compile_casadi, compile_function  # noqa:
 from radopt.dynamics.integrators import rk4_step
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
+from radopt.log import logger
 from radopt.mpc.nmpc import FullNMPC, NmpcSettings, _param_offset, stage_terms
 from radopt.status import SolveStatus, status_from_daqp
 
@@ -53,6 +54,10 @@ QP_SOLVERS = ("auto", "condensed", "ipm", "hpipm")
 AUTO_CONDENSED_MAX_HORIZON = 20
 """qp "auto": the condensed QP + DAQP up to this horizon (its O(N^3) is cheap there), the
 Riccati interior point above."""
+IPM_USABLE_VIOLATION = 1e-6
+"""An interior point out of iterations is applied (status inaccurate) only if no linearised
+limit is exceeded by more than this, relative to 1 + the largest finite bound; else the step
+is not_converged and the supervisor's fallback flies."""
 N_REF = 11  # q_ref (4), w_ref (3), attitude weight (1), residual torque (3)
 N_STATE_RES = 9  # attitude (3), rate (3), rate cap (3): the residuals that see the state
 SYMBOLIC_SETTINGS = (
@@ -112,7 +117,7 @@ class StructuredNMPC(FullNMPC):
         if qp not in QP_SOLVERS:
             raise ValueError(f"qp must be one of {QP_SOLVERS}, got {qp!r}")
         if qp == "hpipm" and not ca.has_conic("hpipm"):
-            qp = "condensed"
+            raise ValueError("qp='hpipm' needs CasADi's hpipm plugin, which this CasADi lacks")
         self.qp_solver = qp
         self.codegen = settings.codegen if codegen is None else codegen
         self._hpipm_options = hpipm_options or {}
@@ -182,6 +187,12 @@ class StructuredNMPC(FullNMPC):
             self.codegen_note, self.compile_s, self.compile_cached = c.note, c.compile_s, c.cached
             if c.function is not None:
                 stage, self.compiled, self.stage_library = c.function, True, c.library
+            else:  # slower (about 5x on the stage evaluation), never silent
+                logger.warning(
+                    "full NMPC: stage function not compiled (%s); running in CasADi's "
+                    "virtual machine",
+                    c.note,
+                )
         self.stage = stage
         acc = stage.mapaccum("radopt_nmpc_horizon", H)
         self.F = acc
@@ -462,7 +473,10 @@ class StructuredNMPC(FullNMPC):
         """
         b = self._evaluate_stages(v0, P)
         self._last_blocks = b
-        dv, dx = self.riccati_solve(b)
+        try:
+            dv, dx = self.riccati_solve(b)
+        except np.linalg.LinAlgError:  # a stage Hessian not positive definite: the QP solvers
+            return None, {"qp_riccati": "factorisation failed"}
         d = dv.ravel()
         tol = 1e-9
         if np.any(d > ub - v0 + tol) or np.any(d < lb - v0 - tol):
@@ -647,16 +661,45 @@ class StructuredNMPC(FullNMPC):
         lg = self._lbg.reshape(H, -1)
         ug = self._ubg.reshape(H, -1)
         r = solve_stage_qp(b, lv, uv, lg, ug, self.riccati_factor, self.riccati_rhs)
-        info = {"qp_iterations": r.iterations, "qp_mu": r.mu}
-        ok = np.all(np.isfinite(r.dv))
-        if not ok:
+        info = {
+            "qp_iterations": r.iterations,
+            "qp_mu": r.mu,
+            "qp_primal_residual": r.primal_residual,
+            "qp_dual_residual": r.dual_residual,
+            "qp_violation": r.violation,
+        }
+        if not np.all(np.isfinite(r.dv)):
             return r.dv.ravel(), SolveStatus.FAILED, info
-        return r.dv.ravel(), SolveStatus.OPTIMAL if r.converged else SolveStatus.INACCURATE, info
+        if r.converged:
+            return r.dv.ravel(), SolveStatus.OPTIMAL, info
+        # out of iterations: usable only if the linearised limits hold (to IPM_USABLE_VIOLATION
+        # of their bounds' scale); an iterate that still breaks a dT, power or Knudsen row is
+        # not applied
+        gb = np.concatenate([lg.ravel(), ug.ravel()])
+        gb = gb[np.abs(gb) < 1e20]  # the finite bounds
+        scale = 1.0 + np.abs(gb).max(initial=0.0)
+        near = r.violation <= IPM_USABLE_VIOLATION * scale
+        return r.dv.ravel(), SolveStatus.INACCURATE if near else SolveStatus.NOT_CONVERGED, info
 
     def _constrained_route(self) -> str:
         if self.qp_solver != "auto":
             return self.qp_solver
+        if not self._pair_sparse:  # the condensed route relies on the pair structure
+            return "ipm"
         return "condensed" if self.H <= AUTO_CONDENSED_MAX_HORIZON else "ipm"
+
+    @property
+    def build_info(self) -> dict:
+        """How this controller was built, for a run's summary ("controller_build"): whether the
+        stage function is compiled (else why not: codegen_note), the compile time, s, and
+        whether the library came from the cache; the constrained QP's route."""
+        return {
+            "stage_compiled": bool(self.compiled),
+            "codegen_note": self.codegen_note,
+            "compile_s": float(self.compile_s),
+            "library_cached": bool(self.compile_cached),
+            "constrained_qp": self._constrained_route(),
+        }
 
     def _rti_step(self, v0, P, lb, ub, info: dict) -> tuple[np.ndarray, SolveStatus]:
         ctx = _single_thread() if self._single_thread else nullcontext()

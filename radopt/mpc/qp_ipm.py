@@ -40,6 +40,7 @@ class IpmResult:
     mu: float
     primal_residual: float
     dual_residual: float
+    violation: float = 0.0  # largest excess of an inequality row over its bound at dv, dx
 
 
 def _rows(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -85,7 +86,10 @@ def solve_stage_qp(
     masks = (bu, bl, cu, cl)
     m = int(sum(k.sum() for k in masks))
     dv = np.clip(np.zeros((N, nu)), lv, uv)
+    # the start obeys the dynamics (the Newton steps keep what the start has): roll dx out
     dx = np.zeros((N, b["A"].shape[1]))
+    for k in range(N - 1):
+        dx[k + 1] = b["A"][k] @ dx[k] + b["B"][k] @ dv[k]
     R_fix = b["R"] + FIXED_WEIGHT * np.einsum("ki,ij->kij", fixed.astype(float), np.eye(nu))
     gscale = 1.0 + max(
         float(np.abs(b["qx"]).max(initial=0.0)), float(np.abs(b["rv"]).max(initial=0.0))
@@ -211,7 +215,12 @@ def solve_stage_qp(
         lam = [
             np.where(mk, lk + a_d * dk, 0.0) for lk, dk, mk in zip(lam, c_dl, masks, strict=True)
         ]
-    return IpmResult(dv, dx, converged, it, mu, rp, rd)
+    vals = row_values(dx, dv)
+    viol = max(
+        float(np.where(mk, v - d, 0.0).max(initial=0.0))
+        for v, d, mk in zip(vals, (du_b, dl_b, du_c, dl_c), masks, strict=True)
+    )
+    return IpmResult(dv, dx, converged, it, mu, rp, rd, max(viol, 0.0))
 
 
 def _without(b: dict, cols: np.ndarray) -> dict:

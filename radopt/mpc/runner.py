@@ -239,6 +239,7 @@ def run_closed_loop(
     solve_ms = np.full(k_steps, np.nan)
     fallbacks: list = []
     out = Path(out_dir) if out_dir is not None else None
+    build = getattr(sup.controller, "build_info", None)  # e.g. whether the stage is compiled
     log = None
     if out is not None:
         header = {
@@ -246,6 +247,7 @@ def run_closed_loop(
             "controller": sup.controller.name,
             "dt_s": sc.dt_s,
             "hold_window_s": list(sc.hold_window_s),
+            "controller_build": build,
         }
         log = RunLog(out / "log.jsonl", header)
     point[0] = pointing_error_arcsec(lay.quaternion(x), sc.reference_at(0.0))
@@ -310,6 +312,7 @@ def run_closed_loop(
         error=stop,
         interrupted=interrupted is not None,
         failed=failures.failed,
+        controller_build=build,
     )
     if interrupted is not None:
         raise interrupted
@@ -347,8 +350,13 @@ def finish_run(
     error: str | None = None,
     interrupted: bool = False,
     failed: list[int] | None = None,
+    controller_build: dict | None = None,
 ) -> RunOutput:
     """Outputs along the run, its summary and, with out, summary.json, run.npz and the plots.
+
+    controller_build: how the controller was built (the full NMPC's "build_info": whether its
+    stage function is compiled and, if not, why), the summary's "controller_build" (null for
+    controllers without one).
 
     With a command latency the command in effect at sample k is the one sent at k - 1, and
     the sampled outputs (power, Kn) use it. sensing (with a recorder) adds the "estimation"
@@ -381,6 +389,7 @@ def finish_run(
         window = (lo, hi) if np.any((t_rec >= lo) & (t_rec <= hi)) else None
         summary["estimation"] = rec.report(window)
     summary["command_latency_s"] = sc.command_latency_s
+    summary["controller_build"] = controller_build
     summary["limits"] = getattr(sc, "limits", None) or None  # in force, and where from
     summary["provenance"] = provenance(getattr(sc, "input_files", ()), sc.seed)
     summary.update(run_status(sc, failed, error, interrupted))

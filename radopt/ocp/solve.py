@@ -154,7 +154,7 @@ class OcpResult:
     starts: tuple[dict, ...] = ()  # every IPOPT start (Start.to_dict), the kept one marked
     notes: tuple[str, ...] = ()  # e.g. the pre-check's tight-time-budget note
     derivatives: str = "casadi"  # "compiled", "interpreted" (structured, no compiler), "casadi"
-    compile_time_s: float = 0.0  # code generation + C compiler time of this solve, s (0: cached)
+    compile_time_s: float = 0.0  # code generation (+ C compiler unless cached) time, s
 
     @property
     def outcome(self) -> str:
@@ -179,6 +179,8 @@ class OcpResult:
         if self.starts:
             d["starts"] = list(self.starts)
         d["notes"] = list(self.notes)
+        d["derivatives"] = self.derivatives  # issue 13: which derivative route ran
+        d["compile_time_s"] = self.compile_time_s
         return d
 
 
@@ -203,10 +205,12 @@ def _run(
     derivs: IntervalDerivatives | None = None,
 ):
     opts: dict[str, Any] = {"print_time": False, "error_on_fail": False}
+    structured = False
     if derivs is not None:  # the structured (compiled) Jacobian and Hessian of the same NLP
         try:
             opts.update(nlp_derivative_functions(p, tr, derivs))
-        except ValueError:  # an NLP whose structure they do not cover: CasADi's own
+            structured = True
+        except ValueError:  # an NLP whose structure they do not cover: CasADi's own (reported)
             pass
     tr.opti.solver("ipopt", opts, _ipopt_options(p, log_file))
     if progress is not None:
@@ -226,7 +230,7 @@ def _run(
         last = str(error).strip().splitlines()[-1] if str(error).strip() else "no detail"
         stats = {"return_status": "Not_Started", "success": False, "error": last.strip()}
     guard.reraise({"iterations": int(stats.get("iter_count", 0)), "solve_time_s": wall})
-    return sol, wall, stats
+    return sol, wall, stats, structured
 
 
 def _result_without_solve(
@@ -281,6 +285,7 @@ class Start:
     U: np.ndarray
     objective: float
     off_eigenaxis_rad: float
+    structured: bool = False  # solved with the structured derivative functions
 
     @property
     def ok(self) -> bool:
@@ -310,7 +315,9 @@ def _start(
     p: OcpProblem, tr: Transcription, log_file, guess: str, stage: str, progress, derivs=None
 ) -> Start:
     """Solve tr once and read its point (the last iterate when IPOPT failed)."""
-    sol, wall, stats = _run(p, tr, log_file, stage=stage, progress=progress, derivs=derivs)
+    sol, wall, stats, structured = _run(
+        p, tr, log_file, stage=stage, progress=progress, derivs=derivs
+    )
     status_txt = str(stats.get("return_status", ""))
     status = status_from_ipopt(status_txt)
     if status.usable and (sol is None or not stats.get("success", False)):
@@ -318,7 +325,7 @@ def _start(
     nan = float("nan")
     if status_txt == "Not_Started":
         X0, U0 = np.zeros((0, p.model.nx)), np.zeros((0, p.model.nu))
-        return Start(guess, status, status_txt, stats, wall, 0, nan, X0, U0, nan, nan)
+        return Start(guess, status, status_txt, stats, wall, 0, nan, X0, U0, nan, nan, structured)
     val = sol.value if status.usable and sol is not None else tr.opti.debug.value
     T = float(val(tr.T))
     X = np.asarray(val(tr.X)).T
@@ -336,6 +343,7 @@ def _start(
         U,
         float(val(tr.opti.f)),
         off,
+        structured,
     )
 
 
@@ -358,7 +366,10 @@ def _two_phase(p, T_guess, eig, t_min, guess, log_file, what, stage, progress, d
     tr = build(p, first.T, eigenaxis=eig, t_min_s=t_min, guess=(first.X, first.U))
     second = _start(p, tr, log_file, what, f"{stage}, phase 2 (quiescent)", progress, derivs)
     return replace(
-        second, wall=first.wall + second.wall, iterations=first.iterations + second.iterations
+        second,
+        wall=first.wall + second.wall,
+        iterations=first.iterations + second.iterations,
+        structured=first.structured and second.structured,
     )
 
 
@@ -435,6 +446,13 @@ def solve_ocp(
             )
     best = _best_start(starts)
     status, status_txt, ok = best.status, best.status_txt, best.ok
+    word, fell_back = _derivatives_word(derivs), ""
+    if derivs is not None and not all(st.structured for st in starts):
+        word = "casadi"  # the structured functions do not cover this NLP
+        fell_back = (
+            "derivatives: the structured functions do not cover this NLP's form; "
+            "CasADi's own derivatives were used"
+        )
     wall = sum(s.wall for s in starts)
     iters = sum(s.iterations for s in starts)
     T, X, U = best.T, best.X, best.U
@@ -473,8 +491,8 @@ def solve_ocp(
         diagnosis=diagnosis,
         solver_status=status_txt,
         starts=tuple({**st.to_dict(), "kept": st is best} for st in starts) if axes else (),
-        notes=tuple(n for n in (note, deriv_note) if n),
-        derivatives=_derivatives_word(derivs),
+        notes=tuple(n for n in (note, deriv_note, fell_back) if n),
+        derivatives=word,
         compile_time_s=0.0 if derivs is None else derivs.compile_time_s,
     )
 

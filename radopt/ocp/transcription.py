@@ -252,8 +252,9 @@ def interval_outputs(
 
     ins = [z, v, T(, zc)] (SX); the scaling xo, xs (nx), us (nu) may be numbers (DM) or SX
     symbols, and so may consts = (1/N, path_limits, model parameters), p's when None: the
-    compiled derivatives take them as inputs (radopt.ocp.structured), so one library serves
-    every phase, grid length and problem on the same spacecraft and sub-steps.
+    compiled derivatives take the scaling, 1/N and the limits as inputs (radopt.ocp.structured),
+    so one library serves every phase, grid length and problem on the same spacecraft and
+    sub-steps (the model parameters are compiled in: other parameters build another library).
     """
     m, N, M = p.model, p.intervals, p.substeps
     z, v, T = ins[:3]
