@@ -88,22 +88,27 @@ def compile_functions(
     def failed(why: str) -> Compiled:
         return Compiled(None, None, False, time.perf_counter() - t0, why)
 
-    cached = lib.is_file()
-    for attempt in range(2):
-        if not lib.is_file():
-            why = _build(src, name, lib, flags)
-            if why:
-                return failed(why)
-        try:
-            loaded = tuple(ca.external(f.name(), str(lib)) for f in fs)
-        except RuntimeError as exc:  # truncated, corrupt or foreign: drop it, build once more
-            lib.unlink(missing_ok=True)
-            if attempt:
-                return failed(f"the compiled library {lib} does not load: {_first_line(exc)}")
-            cached = False
-            continue
-        return Compiled(loaded, lib, cached, time.perf_counter() - t0)
-    raise AssertionError("unreachable")
+    if lib.is_file():
+        loaded, _ = _load(fs, lib)
+        if loaded is not None:
+            return Compiled(loaded, lib, True, time.perf_counter() - t0)
+        # truncated, corrupt or foreign: built once more (the new library replaces it)
+    why = _build(src, name, lib, flags)
+    if why:
+        return failed(why)
+    loaded, why = _load(fs, lib)
+    if loaded is None:
+        lib.unlink(missing_ok=True)
+        return failed(f"the compiled library {lib} does not load: {why}")
+    return Compiled(loaded, lib, False, time.perf_counter() - t0)
+
+
+def _load(fs: list[ca.Function], lib: Path) -> tuple[tuple[ca.Function, ...] | None, str]:
+    """fs loaded from lib, or None and the loader's first line."""
+    try:
+        return tuple(ca.external(f.name(), str(lib)) for f in fs), ""
+    except RuntimeError as exc:
+        return None, _first_line(str(exc), type(exc).__name__)
 
 
 def generated_source(fs: list[ca.Function], name: str) -> str:
@@ -125,9 +130,9 @@ def library_path(src: str, name: str, kind: str, flags: tuple[str, ...] = DEFAUL
     return cache_dir(kind) / f"{name}_{key}.so"
 
 
-def _first_line(exc: BaseException) -> str:
-    lines = str(exc).strip().splitlines()
-    return lines[0] if lines else type(exc).__name__
+def _first_line(text: str, default: str) -> str:
+    lines = text.strip().splitlines()
+    return lines[0] if lines else default
 
 
 def _build(src: str, name: str, lib: Path, flags: tuple[str, ...]) -> str:
@@ -153,8 +158,7 @@ def _build(src: str, name: str, lib: Path, flags: tuple[str, ...]) -> str:
             except OSError as exc:  # the compiler vanished or cannot run
                 return f"{cc}: {exc}"
             if r.returncode != 0:
-                first = (r.stderr.strip().splitlines() or ["no message"])[0]
-                return f"{cc} failed: {first}"
+                return f"{cc} failed: {_first_line(r.stderr, 'no message')}"
             os.replace(out, lib)  # atomic: a concurrent run sees the whole library or none
     except OSError as exc:  # the cache cannot be written (read-only, full, no permission)
         return f"cannot write the compile cache {lib.parent}: {exc}"

@@ -190,25 +190,8 @@ def test_cli_bench_horizon_sweep_options(capsys, tmp_path):
     """--horizons, --sweep-steps, --dense-max-horizon and --plot: the sweep's points, the
     skipped dense horizon, the exponent from the points and the figure."""
     png = tmp_path / "sweep.png"
-    rc = main(
-        [
-            "bench",
-            "mpc",
-            "--steps",
-            "2",
-            "--ipopt-steps",
-            "2",
-            "--horizons",
-            "3,6",
-            "--sweep-steps",
-            "3",
-            "--dense-max-horizon",
-            "3",
-            "--plot",
-            str(png),
-            "--json",
-        ]
-    )
+    flags = "--steps 2 --ipopt-steps 2 --horizons 3,6 --sweep-steps 3 --dense-max-horizon 3"
+    rc = main(["bench", "mpc", *flags.split(), "--plot", str(png), "--json"])
     d = json.loads(capsys.readouterr().out)
     assert rc == 0
     sw = d["horizon_sweep"]

@@ -392,3 +392,31 @@ def test_hpipm_without_the_plugin_is_an_error(monkeypatch):
     monkeypatch.setattr(ca, "has_conic", lambda name: False)
     with pytest.raises(ValueError, match="qp='hpipm' needs CasADi's hpipm plugin"):
         StructuredNMPC(sc.model, sc.controller_params, sc.nmpc, control_dt_s=sc.dt_s, qp="hpipm")
+
+
+@pytest.mark.parametrize("qp", ["condensed", "ipm"])
+def test_forced_routes_and_switches_give_the_same_step(pair, qp):
+    """qp forced, riccati_first off, screening off, threads left alone: the same step as the
+    default ("auto") at a point with active limits, and at one without (where the default takes
+    the Riccati step and riccati_first=False the constrained QP)."""
+    sc, d, s = pair
+    other = StructuredNMPC(
+        sc.model,
+        sc.controller_params,
+        dataclasses.replace(sc.nmpc, horizon=5),
+        control_dt_s=sc.dt_s,
+        qp=qp,
+        riccati_first=False,
+        screen=None,
+        single_thread=False,
+    )
+    for kw in ({"seed": 0}, {"seed": 1, "spread": 0.05, "offset_arcsec": 0.2, "dT_K": 0.001}):
+        v0, P, lb, ub = _point(sc, d, **kw)
+        info_a: dict = {}
+        info_b: dict = {}
+        v_a, st_a = s._rti_step(v0, P, lb, ub, info_a)
+        v_b, st_b = other._rti_step(v0, P, lb, ub, info_b)
+        assert st_a.usable and st_b.usable
+        assert "qp_riccati" not in info_b  # riccati_first=False: never tried
+        assert ("qp_mu" in info_b) == (qp == "ipm")  # the forced route ran
+        assert np.abs(v_a - v_b).max() < 1e-8 * max(1.0, np.abs(v_a).max()), kw

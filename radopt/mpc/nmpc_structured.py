@@ -47,6 +47,7 @@ from radopt.dynamics.integrators import rk4_step
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
 from radopt.log import logger
+from radopt.mpc import qp_ipm
 from radopt.mpc.nmpc import FullNMPC, NmpcSettings, _param_offset, stage_terms
 from radopt.status import SolveStatus, status_from_daqp
 
@@ -99,6 +100,9 @@ class StructuredNMPC(FullNMPC):
     qp (when a constraint is active): "auto" (condensed + DAQP up to horizon 20, the Riccati
     interior point above), "condensed", "ipm" or "hpipm" (CasADi's plugin). codegen: compile
     the stage function to C (None: settings.codegen; the CasADi VM if no compiler is found).
+    single_thread: BLAS/OpenMP on one thread inside the step. screen: DAQP's row screening on
+    the condensed route (None: every row). riccati_first: try the unconstrained Riccati step
+    before the constrained QP (False: always the constrained route; the same solution).
     """
 
     def __init__(
@@ -109,7 +113,6 @@ class StructuredNMPC(FullNMPC):
         control_dt_s: float | None = None,
         qp: str = "auto",
         codegen: bool | None = None,
-        hpipm_options: dict | None = None,
         single_thread: bool = True,
         screen: float | None = 0.5,
         riccati_first: bool = True,
@@ -120,7 +123,6 @@ class StructuredNMPC(FullNMPC):
             raise ValueError("qp='hpipm' needs CasADi's hpipm plugin, which this CasADi lacks")
         self.qp_solver = qp
         self.codegen = settings.codegen if codegen is None else codegen
-        self._hpipm_options = hpipm_options or {}
         self._single_thread = single_thread
         self.screen = screen
         self.riccati_first = riccati_first
@@ -545,7 +547,6 @@ class StructuredNMPC(FullNMPC):
             "res_d_max": 1e-6,
             "res_m_max": 1e-6,
         }
-        opts.update(self._hpipm_options)
         nxv = [nz] * (H + 1)
         self.qp = ca.conic(
             "radopt_nmpc_qp",
@@ -652,15 +653,13 @@ class StructuredNMPC(FullNMPC):
     def ipm_solve(self, v0, P, lb, ub, blocks: dict | None = None):
         """The constrained QP by the Riccati interior point (radopt.mpc.qp_ipm): (dv, status,
         info)."""
-        from radopt.mpc.qp_ipm import solve_stage_qp
-
         b = self._evaluate_stages(v0, P) if blocks is None else blocks
         H, nu = self.H, self.nu
         lv = (lb - v0).reshape(H, nu)
         uv = (ub - v0).reshape(H, nu)
         lg = self._lbg.reshape(H, -1)
         ug = self._ubg.reshape(H, -1)
-        r = solve_stage_qp(b, lv, uv, lg, ug, self.riccati_factor, self.riccati_rhs)
+        r = qp_ipm.solve_stage_qp(b, lv, uv, lg, ug, self.riccati_factor, self.riccati_rhs)
         info = {
             "qp_iterations": r.iterations,
             "qp_mu": r.mu,
@@ -676,7 +675,7 @@ class StructuredNMPC(FullNMPC):
         # of their bounds' scale); an iterate that still breaks a dT, power or Knudsen row is
         # not applied
         gb = np.concatenate([lg.ravel(), ug.ravel()])
-        gb = gb[np.abs(gb) < 1e20]  # the finite bounds
+        gb = gb[np.abs(gb) < qp_ipm.INF]  # the finite bounds
         scale = 1.0 + np.abs(gb).max(initial=0.0)
         near = r.violation <= IPM_USABLE_VIOLATION * scale
         return r.dv.ravel(), SolveStatus.INACCURATE if near else SolveStatus.NOT_CONVERGED, info

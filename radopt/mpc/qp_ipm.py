@@ -220,7 +220,7 @@ def solve_stage_qp(
         float(np.where(mk, v - d, 0.0).max(initial=0.0))
         for v, d, mk in zip(vals, (du_b, dl_b, du_c, dl_c), masks, strict=True)
     )
-    return IpmResult(dv, dx, converged, it, mu, rp, rd, max(viol, 0.0))
+    return IpmResult(dv, dx, converged, it, mu, rp, rd, viol)
 
 
 def _without(b: dict, cols: np.ndarray) -> dict:

@@ -446,13 +446,7 @@ def solve_ocp(
             )
     best = _best_start(starts)
     status, status_txt, ok = best.status, best.status_txt, best.ok
-    word, fell_back = _derivatives_word(derivs), ""
-    if derivs is not None and not all(st.structured for st in starts):
-        word = "casadi"  # the structured functions do not cover this NLP
-        fell_back = (
-            "derivatives: the structured functions do not cover this NLP's form; "
-            "CasADi's own derivatives were used"
-        )
+    word, fell_back = _derivatives_word(derivs, starts)
     wall = sum(s.wall for s in starts)
     iters = sum(s.iterations for s in starts)
     T, X, U = best.T, best.X, best.U
@@ -508,10 +502,17 @@ def _derivatives(p: OcpProblem, compiled: bool) -> tuple[IntervalDerivatives | N
     return d, f"derivatives not compiled ({d.note}): structured functions interpreted (slower)"
 
 
-def _derivatives_word(d: IntervalDerivatives | None) -> str:
+def _derivatives_word(d: IntervalDerivatives | None, starts: list[Start]) -> tuple[str, str]:
+    """summary.json's "derivatives" and, when the structured functions were asked for but did
+    not cover the NLP (so CasADi's own ran), the note that says so."""
     if d is None:
-        return "casadi"
-    return "compiled" if d.compiled else "interpreted"
+        return "casadi", ""
+    if not all(st.structured for st in starts):
+        return "casadi", (
+            "derivatives: the structured functions do not cover this NLP's form; "
+            "CasADi's own derivatives were used"
+        )
+    return ("compiled" if d.compiled else "interpreted"), ""
 
 
 NO_BETTER_THAN_EIGENAXIS = 1e-3
