@@ -60,7 +60,9 @@ class InterruptGuard:
     def _handler(self, signum: int, frame: FrameType | None) -> None:
         if self.signum is None:
             self.signum = signum
-        raise KeyboardInterrupt()
+        # the exception names its signal: if it escapes without passing through __exit__ (a
+        # signal landing in __enter__ or __exit__ themselves), SIGTERM still ends as SIGTERM
+        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
 
     def __enter__(self) -> InterruptGuard:
         if threading.current_thread() is threading.main_thread():

@@ -661,3 +661,31 @@ def test_deferred_signals_hold_an_interrupt_until_the_block_ends():
             done.append("after the signal, still inside")
     assert done == ["after the signal, still inside"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+
+
+def test_sigterm_that_escapes_the_guard_unwrapped_is_still_sigterm():
+    """A SIGTERM landing while the guard's own handler is installed but outside the guarded
+    block's exception path (in __enter__ after the handler is set, or in __exit__ before it is
+    restored) escaped as a plain KeyboardInterrupt: the CLI exited 130 instead of 143 (seen
+    once in a full suite run). The guard's handler now raises Terminated for SIGTERM."""
+    import signal
+
+    from radopt.signals import InterruptGuard, Terminated, install_sigterm, restore_sigterm
+
+    previous = install_sigterm()
+    g = InterruptGuard()
+    try:
+        g.__enter__()  # the handler is in place; no `with`, so no __exit__ sees the signal
+        with pytest.raises(KeyboardInterrupt) as term:  # caught either way: a clean failure
+            signal.raise_signal(signal.SIGTERM)
+        assert isinstance(term.value, Terminated), type(term.value)
+    finally:
+        g.__exit__(None)
+        restore_sigterm(previous)
+    with pytest.raises(KeyboardInterrupt) as e:  # SIGINT stays a plain KeyboardInterrupt
+        g.__enter__()
+        try:
+            signal.raise_signal(signal.SIGINT)
+        finally:
+            g.__exit__(None)
+    assert not isinstance(e.value, Terminated)
