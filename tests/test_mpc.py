@@ -140,10 +140,29 @@ def test_cli_mpc_json(tmp_path, capsys):
 def test_cli_bench_and_compare(capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # compare-controllers writes under results/ without --out
     # few steps: the JSON keys and the ordering the benchmark exists to show (docs/mpc.md:
-    # IPOPT on the same NLP takes ~20x the RTI step); the first step is left out of medians
-    rc = main(["bench", "mpc", "--steps", "3", "--ipopt-steps", "3", "--busy", "1", "--json"])
+    # IPOPT on the same NLP takes ~20x the RTI step); the first step is left out of medians.
+    # One run exercises every flag (the set-up of the IPOPT controller alone takes ~25 s)
+    png = tmp_path / "sweep.png"
+    flags = "--steps 3 --ipopt-steps 3 --busy 1 --horizons 3,6 --sweep-steps 3"
+    rc = main(
+        ["bench", "mpc", *flags.split(), "--dense-max-horizon", "3", "--plot", str(png)]
+        + ["--json"]
+    )
     d = json.loads(capsys.readouterr().out)
     assert rc == 0
+    # --horizons, --sweep-steps, --dense-max-horizon and --plot: the sweep's points, the
+    # skipped dense horizon, the exponent from the points and the figure
+    sw = d["horizon_sweep"]
+    assert sw["horizons"] == [3, 6] and sw["steps"] == 3
+    assert [p["horizon"] for p in sw["structured"]] == [3, 6]
+    assert sw["dense"][1] == {"horizon": 6, "skipped": True}
+    assert all(p["steps"] == 2 for p in sw["structured"])  # 3 flown, the first left out
+    t3, t6 = (p["step_median_ms"] for p in sw["structured"])
+    assert sw["structured_exponent"] == pytest.approx(np.log(t6 / t3) / np.log(2.0))
+    assert "dense_exponent" not in sw  # one dense point only
+    assert all(p["step_max_ms"] >= p["step_median_ms"] for p in sw["structured"])
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the closed-loop medians
     for k in ("full_nmpc_median_ms", "ipopt_median_ms", "torque_mpc_median_ms"):
         assert np.isfinite(d[k]) and d[k] > 0
     # --busy: the full NMPC timed again beside one CPU-bound process, which is gone after
@@ -166,6 +185,7 @@ def test_cli_bench_and_compare(capsys, tmp_path, monkeypatch):
     )
     rc = main(["compare-controllers", str(HOLD), "--duration", "3", "--json"])
     d = json.loads(capsys.readouterr().out)
+    assert rc == 0
     assert [r["controller"] for r in d["controllers"]] == ["full", "torque", "pd"]
 
 
@@ -184,26 +204,6 @@ def test_hold_srp_target():
     # docs/mpc.md: 0.0007 arcsec RMS over the 20 min (measured 0.00070); the first 3 min,
     # which hold the initial transient (max 0.008 arcsec), measure 0.0018: bounds within 3x
     assert run.summary["pointing_rms_arcsec"] <= (0.005 if SHORT else 0.002)
-
-
-def test_cli_bench_horizon_sweep_options(capsys, tmp_path):
-    """--horizons, --sweep-steps, --dense-max-horizon and --plot: the sweep's points, the
-    skipped dense horizon, the exponent from the points and the figure."""
-    png = tmp_path / "sweep.png"
-    flags = "--steps 2 --ipopt-steps 2 --horizons 3,6 --sweep-steps 3 --dense-max-horizon 3"
-    rc = main(["bench", "mpc", *flags.split(), "--plot", str(png), "--json"])
-    d = json.loads(capsys.readouterr().out)
-    assert rc == 0
-    sw = d["horizon_sweep"]
-    assert sw["horizons"] == [3, 6] and sw["steps"] == 3
-    assert [p["horizon"] for p in sw["structured"]] == [3, 6]
-    assert sw["dense"][1] == {"horizon": 6, "skipped": True}
-    assert all(p["steps"] == 2 for p in sw["structured"])  # 3 flown, the first left out
-    t3, t6 = (p["step_median_ms"] for p in sw["structured"])
-    assert sw["structured_exponent"] == pytest.approx(np.log(t6 / t3) / np.log(2.0))
-    assert "dense_exponent" not in sw  # one dense point only
-    assert all(p["step_max_ms"] >= p["step_median_ms"] for p in sw["structured"])
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_cli_bench_busy_must_be_a_count(capsys):
