@@ -1,6 +1,8 @@
 """Issue 14: limits in closed loop are hard, and come from one place (problem file over
 spacecraft file over the derived default)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -166,3 +168,39 @@ def test_ideal_torque_box_is_the_spacecrafts_own_authority(tmp_path):
         '[problem]\nactuator = "ideal"\n' + body + "[limits]\ntorque_max_Nm = [1e-5, 1e-5, 1e-5]\n"
     )
     np.testing.assert_array_equal(load_ocp(f).limits.torque_max_Nm, [1e-5, 1e-5, 1e-5])
+
+
+def test_nmpc_dT_bound_allows_for_what_the_thermistors_miss():
+    """The NMPC bounds the estimated dT by dT_max - dT_uncertainty, so the true dT holds the
+    limit: on hold_srp's thermistors (sigma 5 mK, no quantisation) the allowance is
+    4 sqrt(2) * 0.005 = 0.02828 K; the truth sensing needs none. Once it was 0 and
+    spinup_hold's full NMPC reached 2.005 K against 2 K."""
+    import casadi as ca
+
+    from radopt.mpc.nmpc import FullNMPC, stage_terms
+    from radopt.problems import resolve_problem
+
+    sc = load_scenario(resolve_problem("hold_srp"))
+    th = sc.sensors.thermistors
+    assert (th.sigma_K, th.quantisation_K) == (0.005, 0.0)
+    assert sc.nmpc.dT_uncertainty_K == pytest.approx(4 * np.sqrt(2) * 0.005)
+    truth = load_scenario(resolve_problem("hold_srp"), estimator="truth")
+    assert truth.nmpc.dT_uncertainty_K == 0.0
+    # the stage's dT rows are dT / (dT_max - dT_uncertainty): at dT = 1.98 K on pair 0
+    m, s = sc.model, sc.nmpc
+    x = m.initial_state(np.array([1.0, 0, 0, 0]), np.zeros(3))
+    lay = m.layout
+    x = np.asarray(x, float).copy()
+    x[lay.T_a.start] += 0.99
+    x[lay.T_b.start] -= 0.99
+    dT0 = float(np.asarray(lay.dT_K(x)).ravel()[0])
+    assert abs(dT0) == pytest.approx(1.98, abs=1e-9)  # pair 0 started at dT = 0
+    phi = lambda x, u, p, dt: (x, None)  # noqa: E731 (no step: the constraint at x itself)
+    v = ca.DM.zeros(m.nu)
+    pv = ca.DM(sc.controller_params.to_vector())
+    q = ca.DM([1.0, 0, 0, 0])
+    _, _, g, _, ubg = stage_terms(m, s, phi, ca.DM(x), v, v, pv, q, ca.DM.zeros(3), 1.0)
+    assert float(g[0][0]) == pytest.approx(dT0 / (2.0 - 0.028284271), rel=1e-9)
+    assert float(g[0][0]) > ubg[0]  # 1.98 K breaks the tightened bound (0.995 x 1.9717 K)
+    with pytest.raises(ValueError, match="dT_uncertainty_K"):
+        FullNMPC(m, sc.controller_params, dataclasses.replace(s, dT_uncertainty_K=1.0))

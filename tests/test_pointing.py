@@ -192,8 +192,8 @@ def test_controllers_add_nothing_to_line_of_sight_knowledge(name):
         los = s["pointing"]["los"]
         assert los["rms_arcsec"] <= los["knowledge_rms_arcsec"], (c, los)
         assert s["fallbacks"] == 0, (c, s["fallback_reasons"])
-        assert s["max_abs_dT_K"] <= lim.dT_max_K * 1.003, (c, s["max_abs_dT_K"])
-        assert s["peak_power_W"] <= lim.power_max_W * 1.001, (c, s["peak_power_W"])
+        assert s["max_abs_dT_K"] <= lim.dT_max_K, (c, s["max_abs_dT_K"])
+        assert s["peak_power_W"] <= lim.power_max_W, (c, s["peak_power_W"])
 
 
 @pytest.mark.slow

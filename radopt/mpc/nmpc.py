@@ -9,9 +9,10 @@ reference the RTI is measured against.
 
 Residuals (all O(1)): attitude error vec(q_ref* (x) q_k) / theta_s, rate error
 (w_k - w_ref) / w_s, current / I_s and current increments. Constraints at every node:
-|dT| <= dT_max, total power <= P_max (with the command of the interval held to its end), the
-Knudsen band (only for temperature-dependent gases; for hard spheres Kn is fixed by the
-sealed chamber's density), |I| <= I_max.
+|dT| <= dT_max - dT_uncertainty (so the bound holds for the truth the estimate may miss),
+total power <= P_max (with the command of the interval held to its end), the Knudsen
+band (only for temperature-dependent gases; for hard spheres Kn is fixed by the sealed
+chamber's density), |I| <= I_max.
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ class NmpcSettings:
     current_max_A: float | None = None
     knudsen: tuple[float, float] = (1e-3, 10.0)
     margin: float = 0.005
+    dT_uncertainty_K: float = 0.0  # K: how far the dT the NMPC sees may be from the truth
     observer_beta: float = 0.05
     rate_cap_radps: float = 1.5e-3
     w_transverse: float = 30.0
@@ -132,7 +134,8 @@ def stage_terms(m: AttitudeModel, s: NmpcSettings, Phi, x, v, v_prev, pv, qrc, w
     # ca.sqrt: the settings may be CasADi symbols (the structured NMPC's compiled stage)
     res.append(ca.sqrt(s.w_current) * v)
     res.append(ca.sqrt(s.w_current_rate) * (v - v_prev))
-    g.append(lay.dT_K(x) / s.dT_max_K)
+    # the bound holds for the true dT: the estimate may be dT_uncertainty_K off
+    g.append(lay.dT_K(x) / (s.dT_max_K - s.dT_uncertainty_K))
     lbg += [-mg] * n
     ubg += [mg] * n
     for y in (y0, y1):
@@ -178,6 +181,11 @@ class FullNMPC(Controller):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         settings = settings.for_spacecraft(model.sc)
+        if not 0.0 <= settings.dT_uncertainty_K < 0.5 * settings.dT_max_K:
+            raise ValueError(
+                f"dT_uncertainty_K must be in [0, dT_max_K / 2 = {0.5 * settings.dT_max_K:g}) K, "
+                f"got {settings.dT_uncertainty_K!r}"
+            )
         self.model, self.params, self.s, self.mode = model, params, settings, mode
         self.name = {"rti": "full-dense", "ipopt": "full-ipopt", "sqp-rti": "full-sqp-rti"}[mode]
         self.H, self.nu = settings.horizon, model.nu

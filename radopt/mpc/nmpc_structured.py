@@ -75,6 +75,7 @@ SYMBOLIC_SETTINGS = (
     "w_current",
     "w_current_rate",
     "dT_max_K",
+    "dT_uncertainty_K",
     "power_max_W",
 )
 """NmpcSettings fields (with `knudsen`) that are inputs of the compiled stage function; the

@@ -24,7 +24,7 @@ from radopt.jsonio import write_json
 from radopt.mpc.base import Controller
 from radopt.mpc.nmpc import FullNMPC
 from radopt.mpc.run_log import RunLog, summarize_log, time_stats
-from radopt.mpc.scenario import MpcScenario
+from radopt.mpc.scenario import MpcScenario, dT_knowledge_K
 from radopt.mpc.sensing import make_sensing
 from radopt.mpc.supervisor import Command, CommandSupervisor
 from radopt.mpc.torque_level import PDController, TorqueMPC
@@ -57,15 +57,13 @@ ARCSEC = np.pi / 180 / 3600
 
 def measurement_uncertainty(sc: MpcScenario) -> dict[str, float]:
     """How far the vane temperatures the controller sees may be from the truth, for the
-    torque-level power guard: 4 sqrt(2) sigma (+ the quantisation step) of the thermistors on
-    dT through the estimator (measured worst 0.017 K at sigma 0.005 K on slew_settle and
-    spinup_hold), or the truth sensing's delay (exact, but delay_steps intervals old)."""
-    if sc.estimator.type == "truth":
-        return {"dT_uncertainty_K": 0.0, "measurement_age_s": sc.delay_steps * sc.dt_s}
-    th = sc.sensors.thermistors
+    torque-level power guard: the estimator's dT knowledge (scenario.dT_knowledge_K, which
+    also tightens the NMPC's dT bound), or the truth sensing's delay (exact, but delay_steps
+    intervals old)."""
+    age = sc.delay_steps * sc.dt_s if sc.estimator.type == "truth" else 0.0
     return {
-        "dT_uncertainty_K": 4.0 * np.sqrt(2.0) * th.sigma_K + th.quantisation_K,
-        "measurement_age_s": 0.0,
+        "dT_uncertainty_K": dT_knowledge_K(sc.estimator.type, sc.sensors),
+        "measurement_age_s": age,
     }
 
 

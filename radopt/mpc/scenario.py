@@ -527,6 +527,7 @@ def load_scenario(
         w_current=nm.key(KEYS, "nmpc.w_current"),
         w_current_rate=nm.key(KEYS, "nmpc.w_current_rate"),
         dT_max_K=sc.limits.dT_max_K,
+        dT_uncertainty_K=dT_knowledge_K(est_cfg.type, sensors),
         power_max_W=sc.limits.power_max_W,
         current_max_A=sc.current_max_A,
         knudsen=(float(kn[0]), float(kn[1])),
@@ -579,6 +580,16 @@ def load_scenario(
         limits=limits_report(sc, {"knudsen": (list(nmpc.knudsen), kn_src)}),
         input_files=tuple(p for p in (path, Path(sc.source)) if str(p)),
     )
+
+
+def dT_knowledge_K(estimator_type: str, sensors: SensorConfig) -> float:
+    """How far (K) the dT a controller sees may be from the truth: 4 sqrt(2) sigma of the
+    thermistors on dT through the estimator, plus their quantisation step (measured worst
+    0.017 K at sigma 0.005 K on slew_settle and spinup_hold); 0 for the truth sensing."""
+    if estimator_type == "truth":
+        return 0.0
+    th = sensors.thermistors
+    return float(4.0 * np.sqrt(2.0) * th.sigma_K + th.quantisation_K)
 
 
 def _pointing(root, sensors: SensorConfig) -> PointingSettings:
