@@ -93,7 +93,7 @@ def render() -> str:
             "shortens a run (a whole number of dt_s); the hold window is then cut at the "
             "run's end, and a run that ends before the window starts is scored over its "
             "whole length (a warning is logged).",
-            [all_shared, mpc_scenario.KEYS],
+            [all_shared, mpc_scenario.scenario_keys()],
         ),
         _section(
             "Open-loop files (`radopt simulate`, e.g. `problems/open_loop_step.toml`)",

@@ -41,7 +41,7 @@ def main() -> int:
     base = radopt.load_scenario(radopt.resolve_problem("hold_srp"), duration_s=DURATION_S)
     rows: dict = {"scenario": "hold_srp", "duration_s": DURATION_S, "pd_wn": [], "q_w": []}
     for wn in WN_RADPS:
-        sc = dataclasses.replace(base, pd={**base.pd, "wn_radps": wn})
+        sc = dataclasses.replace(base, pd=dataclasses.replace(base.pd, wn_radps=wn))
         rows["pd_wn"].append(
             {"wn_radps": wn, **_los(run_closed_loop(sc, "pd", progress=False).summary)}
         )

@@ -357,7 +357,7 @@ def closed_loop() -> list:
             "# the controllers see the true state here and are tuned for it (NMPC current\n"
             "# weights 1e-3 / 1e-2, torque-MPC w_tau 1e3); notebook 05 flies them on the estimator\n"
             "sc = load_scenario(PROBLEMS_DIR / 'hold_srp.toml', duration_s=180, estimator='truth')\n"
-            "sc = dataclasses.replace(sc, torque=dict(sc.torque, w_tau=1e3), nmpc=dataclasses.replace(\n"
+            "sc = dataclasses.replace(sc, torque=dataclasses.replace(sc.torque, w_tau=1e3), nmpc=dataclasses.replace(\n"
             "    sc.nmpc, w_current=1e-3, w_current_rate=1e-2))\n"
             "print('plant force gain', sc.plant_params.force_gain, 'model', sc.controller_params.force_gain)"
         ),

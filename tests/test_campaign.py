@@ -110,7 +110,9 @@ def test_shipped_campaign_reads():
     [
         ('key = "mismatch.force_gian"\ndist = "normal"\nmean = 1.0\nsigma = 0.1', "force_gian"),
         ('key = "spacecraft.inertia_kgm2"\ndist = "normal"\nmean = 1\nsigma = 0.1', "spacecraft"),
-        ('key = "nmpc.w_current"\ndist = "uniform"\nlow = 1\nhigh = 2', "nmpc.w_current"),
+        ('key = "limits.dT_max_K"\ndist = "uniform"\nlow = 1\nhigh = 2', "design under test"),
+        # the campaign flies pd: the NMPC's weights would do nothing
+        ('key = "nmpc.w_current"\ndist = "uniform"\nlow = 1\nhigh = 2', "reads no [nmpc]"),
         ('key = "initial.q"\ndist = "uniform"\nlow = 0\nhigh = 1', "initial.attitude_error_deg"),
         ('key = "mismatch.force_gain"\ndist = "gamma"\nmean = 1\nsigma = 1', "gamma"),
         ('key = "mismatch.force_gain"\ndist = "uniform"\nlow = 2\nhigh = 1', "high"),
@@ -648,7 +650,7 @@ def test_runs_whose_plant_fails_are_logged_in_full(tmp_path, monkeypatch):
 def test_campaign_controllers_are_the_scenario_controllers(tmp_path):
     """[campaign] controller takes every controller a scenario flies (one list), and names
     the key when it is not one."""
-    from radopt.mpc.scenario import CONTROLLERS
+    from radopt.mpc.registry import CONTROLLERS
 
     for name in CONTROLLERS:
         assert spec_of(tmp_path, controller=name).controller == name

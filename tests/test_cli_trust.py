@@ -180,7 +180,7 @@ def test_spacecraft_by_name_everywhere(argv, capsys):
 
 
 def test_full_ipopt_is_accepted_where_the_docs_list_it(tmp_path, capsys):
-    from radopt.mpc.scenario import CONTROLLERS
+    from radopt.mpc.registry import CONTROLLERS
 
     assert "full-ipopt" in CONTROLLERS
     rc = main(

@@ -457,6 +457,7 @@ def test_sigterm_in_process_returns_143_and_restores_the_handler(monkeypatch, ca
     import signal
 
     import radopt.cli as cli
+    import radopt.cli.problems
 
     before = signal.getsignal(signal.SIGTERM)
 
@@ -464,7 +465,7 @@ def test_sigterm_in_process_returns_143_and_restores_the_handler(monkeypatch, ca
         os.kill(os.getpid(), signal.SIGTERM)
         return 0
 
-    monkeypatch.setattr(cli, "_cmd_problems_list", work)
+    monkeypatch.setattr(radopt.cli.problems, "cmd_problems_list", work)
     assert cli.main(["problems", "list"]) == 143
     assert "interrupted (SIGTERM)" in capsys.readouterr().err
     assert signal.getsignal(signal.SIGTERM) == before

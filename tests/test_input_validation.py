@@ -254,13 +254,13 @@ def test_every_key_table_entry_is_complete():
     """Each numeric key has a range, each key a meaning (one table per loader)."""
     from radopt.config import Key
     from radopt.dynamics.open_loop import KEYS as OPEN_LOOP
-    from radopt.mpc.scenario import KEYS as SCENARIO
+    from radopt.mpc.scenario import scenario_keys
     from radopt.ocp.problem import KEYS as OCP
     from radopt.scenario import KEYS as SHARED
     from radopt.spacecraft.loader import KEYS as SPACECRAFT
 
     unbounded = {"schedule.value", "schedule.values"}  # bounded per channel by the TED rating
-    for table in (SPACECRAFT, SHARED, OCP, SCENARIO, OPEN_LOOP):
+    for table in (SPACECRAFT, SHARED, OCP, scenario_keys(), OPEN_LOOP):
         for name, k in table.items():
             assert isinstance(k, Key) and k.meaning, name
             if k.kind in ("number", "integer", "vector") and name not in unbounded:

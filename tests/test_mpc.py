@@ -27,7 +27,7 @@ def oracle(path, duration_s):
     docs/mpc.md. The shipped files fly on the MEKF with gentler weights (docs/estimation.md)."""
     sc = load_scenario(path, duration_s=duration_s, estimator="truth")
     nm = dataclasses.replace(sc.nmpc, w_current=1e-3, w_current_rate=1e-2)
-    return dataclasses.replace(sc, nmpc=nm, torque=dict(sc.torque, w_tau=1e3))
+    return dataclasses.replace(sc, nmpc=nm, torque=dataclasses.replace(sc.torque, w_tau=1e3))
 
 
 def oracle_hold(duration_s):
@@ -137,12 +137,25 @@ def test_cli_mpc_json(tmp_path, capsys):
         assert (tmp_path / f).exists()
 
 
+def _spinners() -> set[str]:
+    """Processes running the bench's CPU-bound loop ("while True: pass"), by /proc entry."""
+    out = set()
+    for p in Path("/proc").glob("[0-9]*"):
+        try:
+            if b"while True: pass" in (p / "cmdline").read_bytes():
+                out.add(p.name)
+        except OSError:  # gone while we looked
+            pass
+    return out
+
+
 def test_cli_bench_and_compare(capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # compare-controllers writes under results/ without --out
     # few steps: the JSON keys and the ordering the benchmark exists to show (docs/mpc.md:
     # IPOPT on the same NLP takes ~20x the RTI step); the first step is left out of medians.
     # One run exercises every flag (the set-up of the IPOPT controller alone takes ~25 s)
     png = tmp_path / "sweep.png"
+    before = _spinners()  # another job on the machine may run such a loop: not ours
     flags = "--steps 3 --ipopt-steps 3 --busy 1 --horizons 3,6 --sweep-steps 3"
     rc = main(
         ["bench", "mpc", *flags.split(), "--dense-max-horizon", "3", "--plot", str(png)]
@@ -172,12 +185,7 @@ def test_cli_bench_and_compare(capsys, tmp_path, monkeypatch):
     assert b["busy_paced_over_idle"] == pytest.approx(
         b["busy_paced_median_ms"] / b["idle_paced_median_ms"]
     )
-    spinners = [
-        p
-        for p in Path("/proc").glob("[0-9]*")
-        if (p / "cmdline").is_file() and b"while True: pass" in (p / "cmdline").read_bytes()
-    ]
-    assert not spinners
+    assert _spinners() - before == set()  # the bench's own spinners are gone
     assert d["full_nmpc_steps"] == 2 and d["ipopt_steps"] == 2
     assert d["ipopt_median_ms"] > d["full_nmpc_median_ms"]
     assert d["ipopt_over_full_nmpc"] == pytest.approx(

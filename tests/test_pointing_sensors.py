@@ -164,7 +164,7 @@ def test_mpc_horizon_is_a_time_whatever_the_control_rate(caplog):
             radopt.resolve_problem("hold_srp"), duration_s=10.0, overrides={"problem.dt_s": dt}
         )
         assert sc.nmpc.dt_s == pytest.approx(1.0) and sc.nmpc.horizon == 10  # 10 s of 1 s
-        assert sc.torque["model_dt_s"] == pytest.approx(1.0)
+        assert sc.torque.model_dt_s == pytest.approx(1.0)
     # the file's 10 intervals of a 0.1 s model interval: a 1 s horizon (what dt_s = 0.1
     # alone used to give) is warned about, naming the key
     with caplog.at_level(logging.WARNING, logger="radopt"):

@@ -16,6 +16,8 @@ from radopt.allocation.registry import (
     make_allocator,
 )
 from radopt.errors import InputError
+from radopt.spacecraft.geometry import force_per_kelvin_N_per_K
+from radopt.spacecraft.thermal import power_coefficients_W_per_K2
 
 
 @dataclass(frozen=True)
@@ -89,8 +91,6 @@ def split_pairs_problem(sc, k: int) -> AllocationProblem:
     power coefficient (both taken as proportional to the vane length), the same dT limit, the
     same total power limit. Power is reported as the quadratic bound (no true steady model).
     """
-    from radopt.spacecraft.geometry import force_per_kelvin_N_per_K
-    from radopt.spacecraft.thermal import power_coefficients_W_per_K2
 
     if int(k) != k or k < 1:
         raise InputError(f"k must be an integer >= 1, got {k!r}")

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from radopt.errors import InputError
+from radopt.spacecraft.geometry import effectiveness_matrix_Nm_per_K
+from radopt.spacecraft.thermal import power_coefficients_W_per_K2, steady_power_model
 
 DEFAULT_U_WEIGHT = 1e-3
 """Default regularisation weight on v = u/dT_max, relative to the scaled torque error."""
@@ -138,8 +140,6 @@ def problem_from_spacecraft(
     sc, *, failed=(), power_max_W: float | None = None, **kw
 ) -> AllocationProblem:
     """The allocation problem of a Spacecraft, with true steady-state power reporting."""
-    from radopt.spacecraft.geometry import effectiveness_matrix_Nm_per_K
-    from radopt.spacecraft.thermal import power_coefficients_W_per_K2, steady_power_model
 
     items = tuple((f, 0.0) if np.isscalar(f) else tuple(f) for f in failed)
     return AllocationProblem(

@@ -12,131 +12,41 @@ model knows the environment too, so these rebuild the controller in every run), 
 failures (``failures``) and two initial-state errors drawn about a random axis:
 ``initial.attitude_error_deg`` (the plant starts rotated by this angle from the file's
 attitude, which stays the reference) and ``initial.rate_error_radps`` (a rate of this
-magnitude added to the file's). Controller tuning and the spacecraft (the controllers' own
-model) are not dispersible: a campaign tests one design against a dispersed world.
+magnitude added to the file's). The controllers' and the control filter's numeric settings
+([nmpc], [pd], [torque], [control_filter], as declared in their `radopt.settings` tables) are
+dispersible too, for tuning studies: each run rebuilds its controllers. The spacecraft (the
+controllers' own model), the limits and the estimator are not: they are the design.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
+from radopt.campaign.draws import draw_run, run_seed
+from radopt.campaign.keys import (
+    _SENSOR_KEYS,
+    INITIAL_ERRORS,
+    _settings_table,
+    base_scenario,
+    key_components,
+)
 from radopt.campaign.spec import CampaignSpec
+from radopt.dynamics.quaternion import (
+    attitude_error_angle_rad,
+    quat_from_axis_angle,
+    quat_multiply,
+)
 from radopt.errors import InputError
-
-ARCSEC_RAD = np.pi / 648000.0
-INITIAL_ERRORS = ("initial.attitude_error_deg", "initial.rate_error_radps")
-
-_SENSOR_KEYS = {
-    "sensors.star_tracker.rate_hz": None,
-    "sensors.star_tracker.sigma_cross_arcsec": None,
-    "sensors.star_tracker.sigma_roll_arcsec": None,
-    "sensors.star_tracker.latency_s": None,
-    "sensors.gyro.rate_hz": None,
-    "sensors.gyro.arw_rad_per_sqrt_s": None,
-    "sensors.gyro.rrw_rad_per_s_sqrt_s": None,
-    "sensors.gyro.bias_initial_radps": 3,
-    "sensors.gyro.scale_factor_error": 3,
-    "sensors.gyro.quantisation_radps": None,
-    "sensors.thermistors.rate_hz": None,
-    "sensors.thermistors.sigma_K": None,
-    "sensors.thermistors.quantisation_K": None,
-    "sensors.fine_guidance.sigma_arcsec": None,
-    "sensors.fine_guidance.rate_hz": None,
-    "sensors.fine_guidance.latency_s": None,
-}
-_TRUTH_SENSOR_KEYS = {"sensors.attitude_noise_arcsec": None, "sensors.rate_noise_radps": None}
-
-DISPERSIBLE: dict[str, int | None | str] = {
-    "mismatch.force_gain": None,
-    "mismatch.inertia_scale": 3,
-    "mismatch.alpha_scale": None,
-    "mismatch.gap_conductance_scale": None,
-    "mismatch.ted_conductance_scale": None,
-    "mismatch.sink_temperature_offset_K": None,
-    "disturbances.sun_I": 3,
-    "disturbances.srp_pressure_N_per_m2": None,
-    "disturbances.torque_const_Nm": 3,
-    "disturbances.altitude_m": None,
-    "problem.command_latency_s": None,
-    "initial.w_radps": 3,
-    "initial.attitude_error_deg": None,
-    "initial.rate_error_radps": None,
-    "failures": "list",
-    **_SENSOR_KEYS,
-    **_TRUTH_SENSOR_KEYS,
-}
-"""Dispersible keys: None a number, n a vector of n, "list" a whole value (choice only)."""
-
-CONTROLLER_KEYS = ("disturbances.",)
-"""Prefixes of keys the controllers' model depends on (a run with them rebuilds it)."""
-
-
-def key_components(key: str) -> int | None:
-    """Number of components of a vector key (None: a number or a whole value)."""
-    n = DISPERSIBLE.get(key)
-    return n if isinstance(n, int) else None
-
-
-@lru_cache(maxsize=8)
-def _base(path: str, duration_s: float | None, estimator: str | None):
-    from radopt.mpc.scenario import load_scenario
-
-    return load_scenario(path, duration_s=duration_s, estimator=estimator)
-
-
-def base_scenario(spec: CampaignSpec):
-    """The scenario as its file states it (with the campaign's duration and estimator)."""
-    return _base(spec.scenario, spec.duration_s, spec.estimator)
-
-
-def check_dispersions(spec: CampaignSpec) -> None:
-    """Every dispersion names a dispersible key that acts in this scenario (InputError)."""
-    sc = base_scenario(spec)
-    truth = sc.estimator.type == "truth"
-    for i, d in enumerate(spec.dispersions):
-        where = f"{spec.source}: dispersions[{i}].key"
-        if d.key not in DISPERSIBLE:
-            hint = ""
-            if d.key.startswith(("nmpc.", "pd.", "torque.", "limits.", "estimator.")):
-                hint = " (controller and estimator settings are the design under test)"
-            elif d.key.startswith("spacecraft"):
-                hint = " (the spacecraft is the controllers' model: disperse the plant, mismatch.*)"
-            elif d.key in ("initial.q", "problem.seed"):
-                hint = (
-                    " (initial.q is the reference too: use initial.attitude_error_deg; the "
-                    "seed is drawn per run)"
-                )
-            raise InputError(
-                f"{where}: {d.key!r} is not dispersible{hint}; dispersible keys: "
-                f"{', '.join(DISPERSIBLE)}"
-            )
-        if d.key in _SENSOR_KEYS and truth:
-            raise InputError(
-                f"{where}: {d.key!r} does nothing here: the scenario flies on the truth "
-                f"(estimator type 'truth'); disperse sensors.attitude_noise_arcsec / "
-                f"sensors.rate_noise_radps, or fly the estimator"
-            )
-        if d.key in _TRUTH_SENSOR_KEYS and not truth:
-            raise InputError(
-                f"{where}: {d.key!r} is for the truth sensing only; this scenario flies the "
-                f"'{sc.estimator.type}' estimator on [sensors.star_tracker/gyro/thermistors]"
-            )
-        if DISPERSIBLE[d.key] == "list" and d.dist != "choice":
-            raise InputError(f"{where}: {d.key!r} takes dist = 'choice' (whole values)")
-        if d.key in INITIAL_ERRORS and d.dist == "choice":
-            raise InputError(f"{where}: {d.key!r} takes a numeric distribution, not 'choice'")
+from radopt.mpc.scenario import load_scenario
+from radopt.units import ARCSEC_RAD
 
 
 def scenario_for_run(spec: CampaignSpec, run_id: int, draws: dict[str, Any] | None = None):
     """The scenario run run_id flies: the file with the run's draws and seed set."""
-    from radopt.campaign.draws import draw_run, run_seed
-    from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
-    from radopt.mpc.scenario import load_scenario
 
     draws = draw_run(spec, run_id) if draws is None else draws
     over: dict[str, Any] = {k: v for k, v in draws.items() if k not in INITIAL_ERRORS}
@@ -172,7 +82,6 @@ def _sensor_value(sc, key: str) -> Any:
 
 def applied_value(spec: CampaignSpec, sc, key: str) -> Any:
     """The value of a dispersed key as the run's scenario holds it (plant, sensors, state)."""
-    from radopt.dynamics.quaternion import attitude_error_angle_rad
 
     pl, ct, lay = sc.plant_params, sc.controller_params, sc.model.layout
     base = base_scenario(spec)
@@ -203,6 +112,9 @@ def applied_value(spec: CampaignSpec, sc, key: str) -> Any:
     if key in _SENSOR_KEYS:
         v = _sensor_value(sc, key)
         return list(v) if isinstance(v, tuple) else float(v)
+    table = _settings_table(key)
+    if table is not None:  # a declared setting: its value in the key's unit
+        return getattr(sc, table.TABLE).toml_value(key.split(".", 1)[1])
     raise KeyError(key)
 
 
@@ -241,7 +153,6 @@ def validate_draws(spec: CampaignSpec, run_ids) -> None:
     """Build the scenarios of the runs holding each dispersion's extreme draws (and the
     first run), so a dispersion that makes the scenario invalid (a negative inertia, a sink
     out of range) is an InputError naming the key, the run and the value before any run."""
-    from radopt.campaign.draws import draw_run
 
     run_ids = list(run_ids)
     if not run_ids:

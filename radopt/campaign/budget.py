@@ -20,6 +20,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from radopt.errors import InputError
+from radopt.jsonio import write_json
+from radopt.mpc.progress import progress_bar
+from radopt.mpc.registry import CONTROLLERS
+from radopt.mpc.runner import run_closed_loop
+from radopt.mpc.scenario import load_scenario
+
 SourceSwitch = Callable[[Any], dict[str, Any]]
 """A scenario -> the overrides that switch a source off (empty: the source is not present)."""
 
@@ -184,10 +191,6 @@ def error_budget(
     seeds: the runs' [problem] seed values (the same for every configuration); sources: the
     names of SOURCES to switch (default all; those absent from the scenario are skipped).
     """
-    from radopt.errors import InputError
-    from radopt.jsonio import write_json
-    from radopt.mpc.runner import run_closed_loop
-    from radopt.mpc.scenario import CONTROLLERS, load_scenario
 
     if controller not in CONTROLLERS:
         raise InputError(
@@ -219,8 +222,6 @@ def error_budget(
         logf = (out / "budget.jsonl").open("w", buffering=1)
     bar = None
     if progress:
-        from radopt.mpc.progress import progress_bar
-
         bar = progress_bar(len(configs) * len(seeds), f"budget {base.name}")
     values: dict[str, dict[str, list[float | None]]] = {}
     try:

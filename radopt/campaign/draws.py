@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from radopt.campaign.keys import INITIAL_ERRORS, key_components
 from radopt.campaign.spec import CampaignSpec, Dispersion, thaw
 
 
@@ -73,8 +74,6 @@ def draw_value(d: Dispersion, rng: np.random.Generator, n_components: int | None
     """The value dispersion d sets in one run: a number, a list of n_components numbers
     (vector keys; one draw per component, or one for all), or a choice's value; for the
     initial-state errors, (magnitude, unit axis)."""
-    from radopt.campaign.apply import INITIAL_ERRORS
-
     if d.key in INITIAL_ERRORS:
         mag = sample(d, rng)
         return {"magnitude": float(mag), "axis": random_axis(rng).tolist()}
@@ -87,8 +86,6 @@ def draw_value(d: Dispersion, rng: np.random.Generator, n_components: int | None
 
 def draw_run(spec: CampaignSpec, run_id: int) -> dict[str, Any]:
     """Every dispersion's value in run run_id, by key."""
-    from radopt.campaign.apply import key_components
-
     return {
         d.key: draw_value(d, stream(spec, run_id, j), key_components(d.key))
         for j, d in enumerate(spec.dispersions)

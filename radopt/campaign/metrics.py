@@ -13,6 +13,9 @@ from typing import Any
 
 import numpy as np
 
+from radopt.pointing import ensemble_index, index_samples
+from radopt.units import ARCSEC_RAD
+
 
 def _at(s: dict, path: tuple[str, ...]):
     """s[path[0]][path[1]]... or None where a level is missing or null."""
@@ -102,8 +105,6 @@ def sample_column(axis: str, index: str, window_s: float | None) -> str:
 
 def index_series(run, axis: str, index: str, window_s: float | None, span, pde_sep_s: float):
     """A run's index samples (arcsec) over span from its RunOutput.pointing_errors."""
-    from radopt.pointing import index_samples
-    from radopt.units import ARCSEC_RAD
 
     t, err, tk, know = run.pointing_errors
     base = KNOWLEDGE_INDEX.get(index)
@@ -161,3 +162,25 @@ def requirement_value(values, quantile: float) -> float | None:
         return None
     q = float(np.quantile(v, quantile, method="higher"))
     return q if math.isfinite(q) else None
+
+
+FAILED = ("error", "plant_failed", "interrupted")
+"""Run statuses that count as failures (no metric values)."""
+
+
+def _run_samples(runs: list[dict], col: str) -> list[np.ndarray]:
+    """Each run's samples of a series; a failed run counts as +inf samples (as many as the
+    longest run has), so failures can only make an index worse."""
+    have = [np.asarray(r.get(col) or [], dtype=float) for r in runs]
+    n = max((len(v) for v in have), default=0)
+    return [
+        np.full(n, np.inf) if r.get("status") in FAILED else v
+        for r, v in zip(runs, have, strict=True)
+    ]
+
+
+def index_value(runs: list[dict], col: str, level: float, interpretation: str) -> float | None:
+    """A pointing index over runs' sample columns (arcsec; None if nothing to score, a
+    failed run counting as +inf samples)."""
+    v = ensemble_index(_run_samples(runs, col), level, interpretation)
+    return v if v is None or math.isfinite(v) else None

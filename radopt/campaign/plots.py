@@ -14,7 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
+from radopt.campaign.apply import dispersion_columns
+from radopt.campaign.metrics import index_value, sample_column
 from radopt.campaign.spec import CampaignSpec
+from radopt.jsonio import write_json
+from radopt.plotting.style import new_figure, save_figure
 
 PLOTTED = (
     "pointing_rms_arcsec",
@@ -32,8 +36,6 @@ def _column(rows: dict, name: str) -> np.ndarray:
 
 
 def _numeric_dispersions(spec: CampaignSpec, rows: dict) -> list[str]:
-    from radopt.campaign.apply import dispersion_columns
-
     out = []
     for c in dispersion_columns(spec):
         if c == "failures":
@@ -66,8 +68,6 @@ def sensitivity(spec: CampaignSpec, rows: dict, metrics) -> dict[str, dict[str, 
 
 def plot_campaign(spec: CampaignSpec, rows: dict, out_dir: str | Path) -> list[Path]:
     """Write the campaign figures into out_dir; their paths."""
-    from radopt.jsonio import write_json
-    from radopt.plotting.style import new_figure, save_figure
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -140,9 +140,6 @@ def plot_index_requirements(spec: CampaignSpec, rows: dict, out: Path) -> list[P
     """One figure per pointing-index requirement (index_<axis>_<index>[_<D>].png): the CDF of
     every run's samples pooled (the mixed interpretation) beside each run's own quantile
     (temporal), the value under each interpretation at the level, and the bound."""
-    from radopt.campaign.metrics import sample_column
-    from radopt.campaign.runner import _index_value
-    from radopt.plotting.style import new_figure, save_figure
 
     runs = [rows[i] for i in sorted(rows)]
     paths: list[Path] = []
@@ -165,7 +162,7 @@ def plot_index_requirements(spec: CampaignSpec, rows: dict, out: Path) -> list[P
                 label=f"each run's {100 * q.level:.4g} % quantile")  # fmt: skip
         a1.axhline(q.level, color="k", ls=":", lw=0.8)
         for interp, ls in (("mixed", "--"), ("ensemble", "-."), ("temporal", ":")):
-            v = _index_value(runs, col, q.level, interp)
+            v = index_value(runs, col, q.level, interp)
             if v is not None:
                 a1.axvline(v, color="C3", ls=ls, label=f"{interp}: {v:.3g} arcsec")
         a1.axvline(q.max_arcsec, color="k", lw=1.5, label=f"requirement {q.max_arcsec:g} arcsec")
@@ -185,7 +182,6 @@ def plot_index_requirements(spec: CampaignSpec, rows: dict, out: Path) -> list[P
 def plot_budget(res, path: str | Path) -> list[Path]:
     """budget.png: each source's contribution to the LOS APE, RPE(10 s) and knowledge RMS
     (bars, arcsec), the total and the root-sum-square of the contributions (lines)."""
-    from radopt.plotting.style import new_figure, save_figure
 
     keys = ["los APE_arcsec", "los RPE_arcsec(10)", "los knowledge_rms_arcsec", "roll rms_arcsec"]
     fig, axes = new_figure(1, len(keys), size=(4.2 * len(keys), 4.6))

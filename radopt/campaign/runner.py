@@ -17,12 +17,27 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from radopt.campaign.apply import applied_columns, dispersion_columns, validate_draws
+from radopt.campaign.draws import run_seed
+from radopt.campaign.metrics import (
+    FAILED,
+    METRICS,
+    TIMING,
+    index_value,
+    metrics_of,
+    requirement_value,
+    sample_column,
+    statistics,
+)
 from radopt.campaign.spec import CampaignSpec
+from radopt.campaign.table import TABLE_NAME, columns, read_rows, write_table
+from radopt.campaign.worker import fly, replay_files, run_row, single_threaded
 from radopt.errors import InputError, RadoptError
-from radopt.jsonio import write_json
+from radopt.jsonio import json_safe, write_json
 from radopt.log import logger
+from radopt.outdir import locked_out_dir
+from radopt.pointing import INTERPRETATIONS
+from radopt.provenance import provenance
 
 SPEC_NAME = "campaign.json"
 LOG_NAME = "campaign.log"
@@ -84,8 +99,6 @@ def open_client(workers: int | None = None, scheduler: str | None = None):
 
 
 def _prepare(spec: CampaignSpec, out: Path, resume: bool) -> dict[int, dict]:
-    from radopt.campaign.table import TABLE_NAME, read_rows
-
     spec_file = out / SPEC_NAME
     fp = spec.fingerprint()
     if spec_file.is_file():
@@ -102,7 +115,6 @@ def _prepare(spec: CampaignSpec, out: Path, resume: bool) -> dict[int, dict]:
             )
     elif resume:
         logger.warning("%s: nothing to resume (no %s); starting the campaign", out, SPEC_NAME)
-    from radopt.provenance import provenance
 
     write_json(
         spec_file,
@@ -116,8 +128,6 @@ def _prepare(spec: CampaignSpec, out: Path, resume: bool) -> dict[int, dict]:
 
 
 def _error_row(spec: CampaignSpec, run_id: int, exc: BaseException) -> dict:
-    from radopt.campaign.draws import run_seed
-
     return {
         "run_id": run_id,
         "seed": run_seed(spec, run_id),
@@ -144,9 +154,6 @@ def run_campaign(
     dask.distributed.Client to use (left open). resume: skip the runs already in
     out_dir/runs.parquet (the campaign must be the same, runs excepted).
     """
-    from radopt.campaign.apply import dispersion_columns, validate_draws
-    from radopt.campaign.table import TABLE_NAME, columns, read_rows, write_table
-    from radopt.outdir import locked_out_dir
 
     out = Path(out_dir)
     t_start = time.perf_counter()
@@ -208,16 +215,11 @@ def _n(client) -> int:
 
 
 def _event(logf, kind: str, **kw: Any) -> None:
-    from radopt.jsonio import json_safe
-
     logf.write(json.dumps(json_safe({"t": time.time(), "event": kind, **kw})) + "\n")
 
 
 def _run_all(spec, client, todo, rows, table, cols, logf, progress) -> None:
     from dask.distributed import as_completed
-
-    from radopt.campaign.table import write_table
-    from radopt.campaign.worker import run_row
 
     tag = spec.fingerprint()[:10]
     futs = {
@@ -256,7 +258,6 @@ def _run_all(spec, client, todo, rows, table, cols, logf, progress) -> None:
 def ranking_metric(spec: CampaignSpec) -> str:
     """The metric runs are ranked by (worst first): the first requirement's (for a pointing
     index, its per-run column where there is one, else that axis's RMS), else pointing."""
-    from radopt.campaign.metrics import METRICS
 
     if not spec.requirements:
         return "pointing_rms_arcsec"
@@ -278,8 +279,6 @@ def _worst(spec: CampaignSpec, rows: dict) -> list[int]:
 def _replay_logged(spec, client, logs: dict[int, Path], rows, logf) -> list[dict]:
     """Re-fly runs with full logs into their folders (run id -> folder); list any metric that
     differs from the table (there should be none: a run is a function of its seed)."""
-    from radopt.campaign.metrics import TIMING, metrics_of
-    from radopt.campaign.worker import replay_files
 
     futs = {client.submit(replay_files, spec, i, pure=False): i for i in logs}
     mismatch = []
@@ -302,8 +301,6 @@ def _replay_logged(spec, client, logs: dict[int, Path], rows, logf) -> list[dict
 
 
 def _write_failed(out: Path, rows: dict) -> None:
-    from radopt.campaign.table import FAILED
-
     for i, r in rows.items():
         if r.get("status") in FAILED:
             d = out / "failed"
@@ -313,8 +310,6 @@ def _write_failed(out: Path, rows: dict) -> None:
 
 def campaign_report(spec: CampaignSpec, rows: dict, table: Path, wall_s: float, n_new: int) -> dict:
     """The --json report: counts, metric statistics, requirements, throughput."""
-    from radopt.campaign.metrics import METRICS, TIMING, requirement_value, statistics
-    from radopt.campaign.table import FAILED
 
     runs = [rows[i] for i in sorted(rows)]
     done = [r for r in runs if r.get("status") not in FAILED]
@@ -347,30 +342,8 @@ def campaign_report(spec: CampaignSpec, rows: dict, table: Path, wall_s: float, 
     }
 
 
-def _run_samples(runs: list[dict], col: str) -> list[np.ndarray]:
-    """Each run's samples of a series; a failed run counts as +inf samples (as many as the
-    longest run has), so failures can only make an index worse."""
-    from radopt.campaign.table import FAILED
-
-    have = [np.asarray(r.get(col) or [], dtype=float) for r in runs]
-    n = max((len(v) for v in have), default=0)
-    return [
-        np.full(n, np.inf) if r.get("status") in FAILED else v
-        for r, v in zip(runs, have, strict=True)
-    ]
-
-
-def _index_value(runs: list[dict], col: str, level: float, interpretation: str):
-    from radopt.pointing import ensemble_index
-
-    v = ensemble_index(_run_samples(runs, col), level, interpretation)
-    return v if v is None or math.isfinite(v) else None
-
-
 def _index_requirement(q, runs: list[dict]) -> dict:
-    from radopt.campaign.metrics import sample_column
-
-    v = _index_value(runs, sample_column(*q.series), q.level, q.interpretation)
+    v = index_value(runs, sample_column(*q.series), q.level, q.interpretation)
     axis, index, w = q.series
     return {
         "index": index,
@@ -387,8 +360,6 @@ def _index_requirement(q, runs: list[dict]) -> dict:
 def pointing_statistics(spec: CampaignSpec, runs: list[dict]) -> dict:
     """Each kept index series under the three interpretations at 99.73 % (and each pointing
     requirement's level), arcsec: {"level": ..., "<axis> <index>[(<w> s)]": {...}}."""
-    from radopt.campaign.metrics import sample_column
-    from radopt.pointing import INTERPRETATIONS
 
     levels = sorted({0.9973, *(q.level for q in spec.requirements if q.index is not None)})
     out: dict = {"levels": levels}
@@ -396,7 +367,7 @@ def pointing_statistics(spec: CampaignSpec, runs: list[dict]) -> dict:
         col = sample_column(axis, index, w)
         name = f"{axis} {index}" + ("" if w is None else f"({w:g} s)")
         out[name] = {
-            f"{lv:g}": {i: _index_value(runs, col, lv, i) for i in INTERPRETATIONS} for lv in levels
+            f"{lv:g}": {i: index_value(runs, col, lv, i) for i in INTERPRETATIONS} for lv in levels
         }
     return out
 
@@ -404,10 +375,6 @@ def pointing_statistics(spec: CampaignSpec, runs: list[dict]) -> dict:
 def replay(out_dir: str | Path, run_id: int, dest: str | Path | None = None) -> dict:
     """Re-fly one run of a campaign exactly (same seed, same dispersed values) with full logs
     and plots into dest (default DIR/replay/run_NNNNN); its metrics beside the table's row."""
-    from radopt.campaign.apply import applied_columns
-    from radopt.campaign.metrics import TIMING, metrics_of
-    from radopt.campaign.table import TABLE_NAME, read_rows
-    from radopt.campaign.worker import fly, single_threaded
 
     out = Path(out_dir)
     spec_file = out / SPEC_NAME

@@ -15,9 +15,11 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from radopt.campaign.keys import check_dispersions
+from radopt.campaign.metrics import DEFAULT_SAMPLES, METRICS, sample_column
 from radopt.config import Key, TomlReader, read_toml
 from radopt.errors import InputError
-from radopt.mpc.scenario import CONTROLLERS
+from radopt.mpc.registry import CONTROLLERS
 from radopt.problems import resolve_problem
 
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal", "lognormal", "choice")
@@ -211,7 +213,6 @@ class CampaignSpec:
     def sample_series(self) -> tuple[tuple[str, str, float | None], ...]:
         """The index-sample series a run keeps: LOS APE and RPE(10 s), and each pointing
         requirement's (radopt.campaign.metrics.sample_column)."""
-        from radopt.campaign.metrics import DEFAULT_SAMPLES
 
         out = list(DEFAULT_SAMPLES)
         for r in self.requirements:
@@ -221,7 +222,6 @@ class CampaignSpec:
 
     def sample_columns(self) -> list[str]:
         """The table columns of sample_series."""
-        from radopt.campaign.metrics import sample_column
 
         return [sample_column(*s) for s in self.sample_series()]
 
@@ -353,8 +353,6 @@ def load_campaign(
     and every requirement's metric; a bad key, value or metric is an InputError naming the
     file and key.
     """
-    from radopt.campaign.apply import check_dispersions
-    from radopt.campaign.metrics import METRICS
 
     path = resolve_problem(path, kind="campaign")
     data, fname = read_toml(path, "campaign file")

@@ -12,16 +12,15 @@ import os
 from pathlib import Path
 from typing import Any
 
+from radopt.campaign.metrics import METRICS, SAMPLE_PREFIX
+
 TABLE_NAME = "runs.parquet"
 HEAD = ("run_id", "seed", "status", "error")
 TAIL = ("setup_s", "wall_s", "worker")
-FAILED = ("error", "plant_failed", "interrupted")
-"""Run statuses without metrics (a failed run)."""
 
 
 def columns(dispersion_cols: list[str], sample_cols: list[str] = ()) -> list[str]:
     """Every column of a campaign's table, in order (sample series last)."""
-    from radopt.campaign.metrics import METRICS
 
     return [*HEAD, *dispersion_cols, *METRICS, *TAIL, *sample_cols]
 
@@ -38,7 +37,6 @@ def _schema(cols: list[str]):
         "failures": pa.string(),
         "failures.count": pa.int64(),
     }
-    from radopt.campaign.metrics import SAMPLE_PREFIX
 
     def kind(c: str):
         if c.startswith(SAMPLE_PREFIX):  # a run's index samples, arcsec

@@ -24,7 +24,11 @@ from typing import Any
 
 import numpy as np
 
+from radopt.campaign.apply import applied_columns, scenario_for_run
+from radopt.campaign.draws import run_seed
+from radopt.campaign.metrics import index_series, metrics_of, sample_column
 from radopt.campaign.spec import CampaignSpec
+from radopt.mpc.runner import make_backup, make_controller, measurement_uncertainty, run_closed_loop
 
 _local = threading.local()  # per worker thread: the controllers built last (one entry)
 
@@ -123,15 +127,14 @@ def controller_fingerprint(spec: CampaignSpec, sc) -> str:
     parameters, the controllers' settings, the allocator, the interval, and how far the
     torque-level power guard must allow for the sensing (runner.measurement_uncertainty).
     """
-    from radopt.mpc.runner import measurement_uncertainty
 
     parts = (
         spec.scenario,
         spec.controller,
         sc.controller_params.to_vector().tobytes(),
         repr(sc.nmpc),
-        repr(sorted(sc.pd.items())),
-        repr(sorted(sc.torque.items())),
+        repr(sc.pd),
+        repr(sc.torque),
         sc.allocator,
         sc.dt_s,
         sorted(measurement_uncertainty(sc).items()),
@@ -142,7 +145,6 @@ def controller_fingerprint(spec: CampaignSpec, sc) -> str:
 def controllers_for(spec: CampaignSpec, sc) -> tuple[Any, Any, float]:
     """(controller, backup PD, build time s) for the run's scenario: built once per worker
     thread and fingerprint, restored to their built state on every later call."""
-    from radopt.mpc.runner import make_backup, make_controller
 
     fp = controller_fingerprint(spec, sc)
     cached = getattr(_local, "entry", None)
@@ -166,8 +168,6 @@ def single_threaded():
 
 def fly(spec: CampaignSpec, run_id: int, out_dir: str | Path | None = None):
     """(scenario, RunOutput, build time s) of run run_id; out_dir writes its full logs."""
-    from radopt.campaign.apply import scenario_for_run
-    from radopt.mpc.runner import run_closed_loop
 
     sc = scenario_for_run(spec, run_id)
     ctrl, backup, build_s = controllers_for(spec, sc)
@@ -180,9 +180,6 @@ def run_row(spec: CampaignSpec, run_id: int) -> dict[str, Any]:
 
     Never raises for a failing run: the row carries status "error" and the traceback.
     """
-    from radopt.campaign.apply import applied_columns
-    from radopt.campaign.draws import run_seed
-    from radopt.campaign.metrics import metrics_of
 
     t0 = time.perf_counter()
     row: dict[str, Any] = {
@@ -209,7 +206,6 @@ def run_row(spec: CampaignSpec, run_id: int) -> dict[str, Any]:
 
 def sample_columns(spec: CampaignSpec, sc, run) -> dict[str, list[float]]:
     """The run's index samples (arcsec) for the campaign's ensemble and mixed statistics."""
-    from radopt.campaign.metrics import index_series, sample_column
 
     if run.pointing_errors is None or run.summary.get("error") is not None:
         return {}

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from radopt.allocation import make_allocator, problem_from_spacecraft
 from radopt.design.model import DesignModel, candidate_params, to_log_vars
 from radopt.design.problem import DesignProblem
 from radopt.design.solve import Design, SearchResult, evaluate_point
@@ -28,6 +29,7 @@ from radopt.jsonio import write_json
 from radopt.physics.gas import get_gas
 from radopt.problems import PROBLEMS_DIR
 from radopt.provenance import provenance
+from radopt.spacecraft import geometry_report, load_spacecraft
 
 PAPER_POINT = {
     "gas": "He/paper",
@@ -235,8 +237,6 @@ def flown_check(problem: DesignProblem, spacecraft_path: Path) -> dict:
     """The written file under the toolkit's own (paper) model: loaded, its pure-axis
     authority (geometry_report), and the true steady power the default allocator needs to
     hold the required torque about each axis."""
-    from radopt.allocation import make_allocator, problem_from_spacecraft
-    from radopt.spacecraft import geometry_report, load_spacecraft
 
     sc = load_spacecraft(spacecraft_path)
     rep = geometry_report(sc)
@@ -290,7 +290,6 @@ def write_outputs(result: SearchResult, out_dir: str | Path, *, check: bool = Tr
     return the JSON dictionary (with the chosen design's margins and flown check)."""
     from radopt.design.plots import fig_force_models, fig_force_vs_pressure, fig_margins, fig_pareto
     from radopt.plotting.style import save_figure
-    from radopt.spacecraft import load_spacecraft
 
     out = Path(out_dir)
     (out / "spacecraft").mkdir(parents=True, exist_ok=True)

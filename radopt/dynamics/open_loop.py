@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from radopt.config import Key, TomlReader
+from radopt.dynamics.layout import pair_tag
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
 from radopt.dynamics.plant import Plant, Trajectory
@@ -310,7 +311,6 @@ def write_trajectory_csv(traj: Trajectory, model: AttitudeModel, path: Path) -> 
     sample. Units in the column names (t_s, q_w (dimensionless), w_x_radps, tau_x_Nm,
     dT_03_K, power_W); the quaternion with 12 significant digits (1e-12 is 2e-7 arcsec), the
     rest with 9."""
-    from radopt.dynamics.layout import pair_tag
 
     y = traj.outputs
     attitude = [c for c in model.layout.column_names() if c.startswith(("q_", "w_"))]

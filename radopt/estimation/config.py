@@ -27,7 +27,7 @@ import numpy as np
 
 from radopt.config import TomlReader
 from radopt.errors import InputError
-from radopt.estimation.rotation import ARCSEC_RAD
+from radopt.units import ARCSEC_RAD
 
 RATE_MAX_HZ = 1000.0
 """Highest accepted sensor rate, Hz."""

@@ -35,6 +35,7 @@ total_rms_arcsec).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import casadi as ca
 import numpy as np
@@ -43,6 +44,7 @@ from scipy.linalg import expm
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
 from radopt.estimation.rotation import qmul, qnormalise, quat_exp, quat_log, skew
+from radopt.settings import Settings, setting
 
 CORRELATION_S = 1.0
 """Time over which the MEKF's attitude error stays correlated, s (a few star-tracker periods at
@@ -50,18 +52,23 @@ CORRELATION_S = 1.0
 
 
 @dataclass(frozen=True)
-class ControlFilterConfig:
-    """Tuning of the control filter (module docstring), SI.
+class ControlFilterConfig(Settings):
+    """Tuning of the control filter ([control_filter]; module docstring), SI."""
 
-    enabled: False flies the controllers on the estimator's state as it is.
-    rate_noise_radps_per_sqrt_s: q_w; disturbance_noise_radps2_per_sqrt_s: q_d;
-    attitude_covariance_inflation: kappa (>= 1).
-    """
+    TABLE: ClassVar[str] = "control_filter"
 
-    enabled: bool = True
-    rate_noise_radps_per_sqrt_s: float = 1.0e-6
-    disturbance_noise_radps2_per_sqrt_s: float = 1.0e-9
-    attitude_covariance_inflation: float = 1.0
+    enabled: bool = setting(
+        True, "fly the controllers on the model-based control filter (false: on the estimate)"
+    )
+    rate_noise_radps_per_sqrt_s: float = setting(
+        1.0e-6, "unmodelled torque / inertia, white (q_w)", "rad/s^1.5", lo=0.0, hi=1.0
+    )
+    disturbance_noise_radps2_per_sqrt_s: float = setting(
+        1.0e-9, "random walk of the residual acceleration (q_d)", "rad/s^2.5", lo=0.0, hi=1.0
+    )
+    attitude_covariance_inflation: float = setting(
+        1.0, "factor on the estimator's attitude covariance (kappa)", "1", lo=1.0, hi=1e6
+    )
 
 
 class ControlFilter:

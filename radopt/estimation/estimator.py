@@ -27,7 +27,7 @@ from radopt.errors import InputError
 from radopt.estimation.config import EstimatorConfig, SensorConfig
 from radopt.estimation.mekf import Mekf, initial_covariance
 from radopt.estimation.rate_filter import RateFilter
-from radopt.estimation.rotation import ARCSEC_RAD, attitude_errors_rad
+from radopt.estimation.rotation import attitude_errors_rad
 from radopt.estimation.sensors import (
     GyroMeasurement,
     Measurement,
@@ -35,6 +35,7 @@ from radopt.estimation.sensors import (
     ThermistorMeasurement,
 )
 from radopt.estimation.thermal_filter import ThermalFilter
+from radopt.units import ARCSEC_RAD
 
 __all__ = [
     "REPORT_KEYS",

@@ -40,7 +40,6 @@ from radopt.dynamics.quaternion import check_unit_quaternion
 from radopt.errors import InputError
 from radopt.estimation.config import GyroConfig, SensorConfig
 from radopt.estimation.rotation import (
-    ARCSEC_RAD,
     qconj,
     qmul,
     qnormalise,
@@ -48,6 +47,7 @@ from radopt.estimation.rotation import (
     quat_log,
     skew,
 )
+from radopt.units import ARCSEC_RAD
 
 __all__ = [
     "Mekf",

@@ -14,10 +14,6 @@ import numpy as np
 
 from radopt.dynamics.quaternion import quat_conjugate, quat_multiply
 
-ARCSEC_RAD = np.pi / 180.0 / 3600.0
-"""One arcsecond in radians."""
-
-
 # the shared Hamilton product and conjugate (radopt.dynamics.quaternion), under short names
 qmul = quat_multiply
 qconj = quat_conjugate

@@ -12,9 +12,11 @@ from radopt._lazy import lazy_exports
 
 if TYPE_CHECKING:
     from radopt.mpc.base import Controller, Reference, StepResult, StepStatus
-    from radopt.mpc.nmpc import FullNMPC, NmpcSettings
+    from radopt.mpc.nmpc import FullNMPC
+    from radopt.mpc.registry import CONTROLLERS, REGISTRY
     from radopt.mpc.runner import RunOutput, make_controller, run_closed_loop, summarize_log
-    from radopt.mpc.scenario import CONTROLLERS, MpcScenario, load_scenario
+    from radopt.mpc.scenario import MpcScenario, load_scenario
+    from radopt.mpc.settings import NmpcSettings
     from radopt.mpc.torque_level import PDController, TorqueMPC
 
 _EXPORTS = {
@@ -23,10 +25,11 @@ _EXPORTS = {
     "StepResult": "radopt.mpc.base",
     "StepStatus": "radopt.mpc.base",
     "FullNMPC": "radopt.mpc.nmpc",
-    "NmpcSettings": "radopt.mpc.nmpc",
+    "NmpcSettings": "radopt.mpc.settings",
     "PDController": "radopt.mpc.torque_level",
     "TorqueMPC": "radopt.mpc.torque_level",
-    "CONTROLLERS": "radopt.mpc.scenario",
+    "CONTROLLERS": "radopt.mpc.registry",
+    "REGISTRY": "radopt.mpc.registry",
     "MpcScenario": "radopt.mpc.scenario",
     "load_scenario": "radopt.mpc.scenario",
     "RunOutput": "radopt.mpc.runner",
@@ -44,6 +47,7 @@ __all__ = [
     "MpcScenario",
     "NmpcSettings",
     "PDController",
+    "REGISTRY",
     "Reference",
     "RunOutput",
     "StepResult",

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
 from radopt.status import SolveStatus
 
 StepStatus = SolveStatus
@@ -62,7 +63,6 @@ def governed_reference(q_meas: np.ndarray, ref: Reference, max_error_rad: float)
     """
     if not ref.track_attitude or not np.isfinite(max_error_rad):
         return ref
-    from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
 
     qe = quat_multiply(q_meas * np.array([1, -1, -1, -1]), ref.q)
     if qe[0] < 0:

@@ -17,7 +17,9 @@ import time
 
 import numpy as np
 
-from radopt.mpc.runner import run_closed_loop
+from radopt.mpc.nmpc import FullNMPC
+from radopt.mpc.nmpc_structured import StructuredNMPC
+from radopt.mpc.runner import make_controller, run_closed_loop
 from radopt.mpc.scenario import MpcScenario
 
 SWEEP_HORIZONS = (10, 20, 40, 80)
@@ -105,7 +107,6 @@ def busy_machine(sc: MpcScenario, steps: int = 40, n_busy: int = 2) -> dict:
     processes running, back to back (the closed loop flown flat out) and paced (a sleep
     before each step, as a real-time loop has): ms and ratios to the idle step.
     """
-    from radopt.mpc.runner import make_controller
 
     short = _short(sc, steps)
 
@@ -132,9 +133,6 @@ def busy_machine(sc: MpcScenario, steps: int = 40, n_busy: int = 2) -> dict:
 
 
 def _build(sc: MpcScenario, kind: str, horizon: int, **kw):
-    from radopt.mpc.nmpc import FullNMPC
-    from radopt.mpc.nmpc_structured import StructuredNMPC
-
     nm = dataclasses.replace(sc.nmpc, horizon=horizon)
     m, p, dt = sc.model, sc.controller_params, sc.dt_s
     if kind == "dense":

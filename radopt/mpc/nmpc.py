@@ -18,7 +18,6 @@ chamber's density), |I| <= I_max.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -29,6 +28,7 @@ from radopt.dynamics.params import ModelParams
 from radopt.dynamics.quaternion import quat_multiply
 from radopt.mpc.base import SPIN_AXIS_FEEDBACK_MAX_RATE_RADPS, Controller, Reference, StepResult
 from radopt.mpc.observer import ResidualTorqueObserver
+from radopt.mpc.settings import NmpcSettings
 from radopt.physics.vane_thermal import (
     TedArrays,
     pair_command_power_coefficients,
@@ -38,47 +38,9 @@ from radopt.physics.vane_thermal import (
 from radopt.status import SolveStatus, status_from_daqp, status_from_ipopt
 
 
-@dataclass(frozen=True)
-class NmpcSettings:
-    """Horizon, weights and limits of the full NMPC (SI)."""
-
-    horizon: int = 10
-    dt_s: float = 1.0
-    substeps: int = 1
-    theta_scale_rad: float = 4.85e-6  # 1 arcsec
-    rate_scale_radps: float = 2e-7
-    current_scale_A: float = 0.01
-    w_attitude: float = 1.0
-    w_rate: float = 0.01
-    w_current: float = 1e-3
-    w_current_rate: float = 1e-2
-    dT_max_K: float | None = None  # None: the spacecraft's limits (see for_spacecraft)
-    power_max_W: float | None = None
-    current_max_A: float | None = None
-    knudsen: tuple[float, float] = (1e-3, 10.0)
-    margin: float = 0.005
-    dT_uncertainty_K: float = 0.0  # K: how far the dT the NMPC sees may be from the truth
-    observer_beta: float = 0.05
-    rate_cap_radps: float = 1.5e-3
-    w_transverse: float = 30.0
-    w_rate_cap: float = 1e3
-    codegen: bool = True  # the structured NMPC's stage function compiled to C (cached)
-
-    def for_spacecraft(self, sc) -> NmpcSettings:
-        """Copy with the limits left None taken from the spacecraft ([limits], TED rating)."""
-        return replace(
-            self,
-            dT_max_K=sc.limits.dT_max_K if self.dT_max_K is None else self.dT_max_K,
-            power_max_W=sc.limits.power_max_W if self.power_max_W is None else self.power_max_W,
-            current_max_A=sc.current_max_A if self.current_max_A is None else self.current_max_A,
-        )
-
-
 def _param_offset(name: str) -> int:
     """Index of a field in the ModelParams vector."""
     from dataclasses import fields
-
-    from radopt.dynamics.params import ModelParams
 
     k = 0
     t = ModelParams(inertia_kgm2=np.eye(3))  # the layout does not depend on the values
@@ -181,11 +143,6 @@ class FullNMPC(Controller):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         settings = settings.for_spacecraft(model.sc)
-        if not 0.0 <= settings.dT_uncertainty_K < 0.5 * settings.dT_max_K:
-            raise ValueError(
-                f"dT_uncertainty_K must be in [0, dT_max_K / 2 = {0.5 * settings.dT_max_K:g}) K, "
-                f"got {settings.dT_uncertainty_K!r}"
-            )
         self.model, self.params, self.s, self.mode = model, params, settings, mode
         self.name = {"rti": "full-dense", "ipopt": "full-ipopt", "sqp-rti": "full-sqp-rti"}[mode]
         self.H, self.nu = settings.horizon, model.nu

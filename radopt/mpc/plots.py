@@ -10,7 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
+from radopt.mpc.run_metrics import pointing_kind, rate_error_radps
 from radopt.plotting.style import new_figure, save_figure
+from radopt.pointing import index_samples
+from radopt.units import ARCSEC_RAD
 
 LOG_POWER_BELOW = 0.1
 """Power is drawn on a log axis when its peak is below this fraction of the limit (a linear
@@ -96,10 +99,8 @@ def plot_run(run, sc, out_dir: str | Path) -> list[Path]:
 def pointing_figure(run, sc):
     """Line-of-sight error (true and knowledge), its RPE over the middle window and the
     distribution of |LOS| against the APE at the stated level (pointing.png)."""
-    from radopt.pointing import index_samples
 
     p = run.summary["pointing"]
-    from radopt.units import ARCSEC_RAD
 
     t, err, tk, know = run.pointing_errors
     los_v = err.los / ARCSEC_RAD
@@ -153,7 +154,6 @@ def run_figure(run, sc):
     direction error) and power on log axes where the numbers need it, nothing clipped without
     a note; a spin adds a rate-error panel.
     """
-    from radopt.mpc.runner import pointing_kind, rate_error_radps
 
     s = run.summary
     est = run.knowledge_arcsec is not None
@@ -295,7 +295,6 @@ def compare_figure(runs: dict, sc):
     runs: controller name -> RunOutput of the same scenario. Log axis, the hold and
     steady-state windows shaded; the legend gives each controller's RMS over both.
     """
-    from radopt.mpc.runner import pointing_kind
 
     kind = pointing_kind(sc)
     fig, ax = new_figure(1, 1, size=(9.0, 5.0))

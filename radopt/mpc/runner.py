@@ -18,18 +18,32 @@ from typing import Any
 import numpy as np
 
 from radopt.dynamics.plant import Plant
-from radopt.dynamics.quaternion import attitude_error_small_rad, body_to_inertial
-from radopt.errors import PlantError
+from radopt.dynamics.quaternion import attitude_error_small_rad
+from radopt.errors import InputError, PlantError
+from radopt.estimation.rotation import attitude_errors_rad
 from radopt.jsonio import write_json
 from radopt.mpc.base import Controller
-from radopt.mpc.nmpc import FullNMPC
-from radopt.mpc.run_log import RunLog, summarize_log, time_stats
+from radopt.mpc.progress import progress_bar
+from radopt.mpc.registry import REGISTRY
+from radopt.mpc.run_log import RunLog, summarize_log
+from radopt.mpc.run_metrics import (
+    _null_leaves,
+    control_filter_report,
+    pointing_error_arcsec,
+    pointing_kind,
+    pointing_summary,
+    rate_error_radps,
+    run_status,
+    steady_window_s,
+    summarize_run,
+)
 from radopt.mpc.scenario import MpcScenario, dT_knowledge_K
 from radopt.mpc.sensing import make_sensing
 from radopt.mpc.supervisor import Command, CommandSupervisor
-from radopt.mpc.torque_level import PDController, TorqueMPC
+from radopt.mpc.torque_level import PDController
 from radopt.provenance import provenance
 from radopt.signals import InterruptGuard, deferred_signals
+from radopt.units import ARCSEC_RAD as ARCSEC
 
 __all__ = [
     "FailureSchedule",
@@ -51,8 +65,6 @@ __all__ = [
     "steady_window_s",
     "summarize_run",
 ]
-
-ARCSEC = np.pi / 180 / 3600
 
 
 def measurement_uncertainty(sc: MpcScenario) -> dict[str, float]:
@@ -77,41 +89,12 @@ def _torque_level_common(sc: MpcScenario) -> dict[str, Any]:
 
 
 def make_controller(sc: MpcScenario, name: str) -> Controller:
-    """Controller by name: full | full-dense | full-ipopt | torque | pd.
-
-    full: the thermal NMPC (RTI) with stage-wise compiled derivatives and a structured QP;
-    full-dense: the same NLP and RTI through one dense Jacobian and the condensed QP (the
-    reference route); full-ipopt: the same NLP solved by IPOPT every step.
-    """
-    m, p, dt = sc.model, sc.controller_params, sc.dt_s
-    common = _torque_level_common(sc)
-    if name in ("full-dense", "full-ipopt"):
-        mode = "rti" if name == "full-dense" else "ipopt"
-        return FullNMPC(m, p, sc.nmpc, mode=mode, control_dt_s=dt)
-    if name == "full":
-        from radopt.mpc.nmpc_structured import StructuredNMPC
-
-        return StructuredNMPC(m, p, sc.nmpc, control_dt_s=dt)
-    if name == "torque":
-        return TorqueMPC(m, p, dt, **sc.torque, **common)
-    if name == "pd":
-        return PDController(m, p, dt, **sc.pd, **common)
-    from radopt.errors import InputError
-
-    raise InputError(
-        f"unknown controller {name!r}; one of full, full-dense, full-ipopt, torque, pd"
-    )
-
-
-def pointing_error_arcsec(q: np.ndarray, ref) -> float:
-    """Attitude error (tracked attitude) or spin-axis direction error (spin), arcsec."""
-    if ref.track_attitude:
-        return float(attitude_error_small_rad(q, ref.q)[0] / ARCSEC)
-    axis_B = ref.w_radps / max(np.linalg.norm(ref.w_radps), 1e-30)
-    a_I = body_to_inertial(q, axis_B)
-    t_I = body_to_inertial(ref.q, axis_B)
-    c = float(np.clip(a_I @ t_I, -1, 1))
-    return float(np.arccos(c) / ARCSEC)
+    """The controller `name` of the registry (radopt.mpc.registry: full | full-dense |
+    full-ipopt | torque | pd) built for the scenario."""
+    entry = REGISTRY.get(name)
+    if entry is None:
+        raise InputError(f"unknown controller {name!r}; one of {', '.join(REGISTRY)}")
+    return entry.build(sc, _torque_level_common(sc))
 
 
 @dataclass
@@ -137,7 +120,11 @@ class RunOutput:
 def make_backup(sc: MpcScenario) -> PDController:
     """The last-resort baseline of a scenario: quaternion PD through the allocator."""
     return PDController(
-        sc.model, sc.controller_params, sc.dt_s, **sc.pd, **_torque_level_common(sc)
+        sc.model,
+        sc.controller_params,
+        sc.dt_s,
+        **dataclasses.asdict(sc.pd),
+        **_torque_level_common(sc),
     )
 
 
@@ -215,8 +202,6 @@ def run_closed_loop(
     k_steps = int(round(sc.duration_s / sc.dt_s))
     bar = None
     if progress:  # before the build (the full NMPC takes seconds): a "building" stage
-        from radopt.mpc.progress import progress_bar
-
         label = f"{sc.name}/{controller if isinstance(controller, str) else controller.name}"
         bar = progress_bar(k_steps, f"{label}: building controller")
     try:
@@ -388,8 +373,6 @@ def finish_run(
     rec = getattr(sensing, "recorder", None)
     summary["estimation"] = None
     if rec is not None and rec.t_s:
-        from radopt.estimation.rotation import attitude_errors_rad
-
         knowledge = attitude_errors_rad(np.asarray(rec.q_est), np.asarray(rec.q_true)) / ARCSEC
         P = np.asarray(rec.P_att)
         sigma = np.sqrt(np.maximum(np.diagonal(P, axis1=1, axis2=2), 0.0)) / ARCSEC
@@ -456,178 +439,3 @@ def finish_run(
         summary["figures"] = [str(p) for p in plot_run(run, sc, out)]
         write_json(out / "summary.json", summary)
     return run
-
-
-def _axes_at(sc: MpcScenario, t_s) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
-    """Reference attitudes, line-of-sight axes (body) and whether roll is commanded, per time.
-
-    A tracked attitude scores the [pointing] boresight; a spin scores its spin axis (its
-    phase about the axis is free: no roll or total there).
-    """
-    b = np.asarray(sc.pointing.boresight_B or sc.sensors.star_tracker.boresight_B, dtype=float)
-    refs = [sc.reference_at(float(t)) for t in t_s]
-    q_ref = np.array([r.q for r in refs]).reshape(-1, 4)
-    track = np.array([r.track_attitude for r in refs], dtype=bool)
-
-    def axis(r) -> np.ndarray:  # a spin at 0 rpm has no axis: score the boresight
-        n = float(np.linalg.norm(r.w_radps))
-        return b if r.track_attitude or n < 1e-12 else np.asarray(r.w_radps) / n
-
-    axes = np.array([axis(r) for r in refs]).reshape(-1, 3)
-    kind = {True: "boresight", False: "spin axis"}
-    los_axis = "/".join(kind[v] for v in sorted(set(track.tolist()), reverse=True)) or "boresight"
-    return q_ref, axes, track, los_axis
-
-
-def _null_leaves(d):
-    if isinstance(d, dict):
-        return {k: _null_leaves(v) for k, v in d.items()}
-    return None
-
-
-def pointing_summary(
-    sc: MpcScenario, t_s, X, rec=None, sensing=None, failed=False, *, series=False
-):
-    """The summary's "pointing" block (radopt.pointing.pointing_block) over the hold window.
-
-    Pointing: the true attitude against the reference at t_s; knowledge: the estimator's
-    attitude against the truth at the recorder's samples (null without an estimator). A
-    failed run keeps the keys with null values. series: also return the error series
-    (t_s, AxisErrors, knowledge t_s, knowledge AxisErrors or None; rad) for figures and
-    campaigns.
-    """
-    from radopt.pointing import los_roll_total, pointing_block
-
-    lay = sc.model.layout
-    q_ref, axes, track, los_axis = _axes_at(sc, t_s)
-    err = los_roll_total(lay.quaternion(np.asarray(X)), q_ref, axes, roll_defined=track)
-    kt = know = None
-    if rec is not None and rec.t_s:
-        kt = np.asarray(rec.t_s)
-        _, k_axes, k_track, _ = _axes_at(sc, kt)
-        know = los_roll_total(
-            np.asarray(rec.q_true), np.asarray(rec.q_est), k_axes, roll_defined=True
-        )
-    block = pointing_block(
-        t_s, err, sc.pointing, sc.hold_window_s, knowledge_t_s=kt, knowledge=know, los_axis=los_axis
-    )
-    if failed:
-        for name in ("los", "roll", "total"):
-            block[name] = _null_leaves(block[name])
-    if not series:
-        return block
-    return block, (np.asarray(t_s), err, kt, know)
-
-
-def control_filter_report(sc: MpcScenario, sensing) -> dict:
-    """The control filter's own error over the hold window: what the controllers acted on
-    against the truth (LOS and total RMS, arcsec), beside the estimator's knowledge."""
-    from radopt.pointing import los_roll_total
-
-    t = np.asarray([h[0] for h in sensing.control_history])
-    qc = np.asarray([h[1] for h in sensing.control_history])
-    qt = np.asarray([h[2] for h in sensing.control_history])
-    _, axes, _, _ = _axes_at(sc, t)
-    e = los_roll_total(qt, qc, axes)
-    lo, hi = sc.hold_window_s
-    w = (t >= lo) & (t <= hi)
-    rms = lambda v: float(np.sqrt(np.mean(np.sum(v[w] ** 2, axis=1)))) / ARCSEC if w.any() else None  # noqa: E731
-    return {
-        "enabled": True,
-        "los_rms_arcsec": rms(e.los),
-        "total_rms_arcsec": rms(e.total),
-    }
-
-
-def run_status(
-    sc: MpcScenario, failed: list[int] | None, error: str | None = None, interrupted=False
-) -> dict:
-    """The summary's "status", "error" and "failures" (pairs failed by the end of the run)."""
-    from radopt.allocation import failure_report, problem_from_spacecraft
-
-    if failed is None:  # the failures of the schedule that were due within the run
-        failed = [i for t, i in sc.failures if t < sc.duration_s]
-    rep = failure_report(problem_from_spacecraft(sc.model.sc), failed)
-    status = "degraded" if rep["rank"] < 3 else "ok"
-    if interrupted:
-        status = "interrupted"
-    if error is not None:
-        status = "plant_failed"
-    return {"status": status, "error": error, "failures": rep}
-
-
-STEADY_FRACTION = 0.5
-"""The steady-state figures are taken over the last STEADY_FRACTION of the hold window (after
-the transient at its start: the initial error, a slew's or spin-up's settling)."""
-
-
-def steady_window_s(sc: MpcScenario) -> tuple[float, float]:
-    """The steady-state window: the last half of the hold window, s."""
-    lo, hi = sc.hold_window_s
-    return (float(lo + (1.0 - STEADY_FRACTION) * (hi - lo)), float(hi))
-
-
-def pointing_kind(sc: MpcScenario) -> str:
-    """What the pointing figure measures: "attitude" (tracked attitude error), "spin-axis"
-    (direction error of the spin axis: every phase is a spin) or "attitude/spin-axis"."""
-    track = {ph.reference.track_attitude for ph in sc.phases}
-    if track == {True}:
-        return "attitude"
-    return "spin-axis" if track == {False} else "attitude/spin-axis"
-
-
-def rate_error_radps(sc: MpcScenario, t_s: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """|w - w_ref(t)| at every sample, rad/s (w_ref is 0 for a tracked attitude)."""
-    w = sc.model.layout.rate_radps(np.asarray(X))
-    ref = np.array([sc.reference_at(float(t)).w_radps for t in t_s]).reshape(-1, 3)
-    return np.linalg.norm(w - ref, axis=1)
-
-
-def _rms(v: np.ndarray) -> float | None:
-    return float(np.sqrt(np.mean(v**2))) if v.size else None
-
-
-def _max(v: np.ndarray) -> float | None:
-    return float(np.max(v)) if v.size else None
-
-
-def summarize_run(sc, name, t_s, point, solve_ms, power, dT, fallbacks, X) -> dict:
-    """Headline figures of a run: pointing over the hold window, fallbacks, times, limits.
-
-    Beside the whole-window figures, "steady_*" over the steady-state window (the last half
-    of the hold window, "steady_window_s"), and the rate error |w - w_ref| (the figure that
-    matters in a spin, where "pointing" is the spin axis's direction error).
-    """
-    lo, hi = sc.hold_window_s
-    win = (t_s >= lo) & (t_s <= hi)
-    pw = point[win]
-    s_lo, s_hi = steady_window_s(sc)
-    steady = (t_s >= s_lo) & (t_s <= s_hi)
-    ps = point[steady]
-    rate_err = rate_error_radps(sc, t_s, X)
-    reasons: dict = {}
-    for f in fallbacks:
-        reasons[f["reason"]] = reasons.get(f["reason"], 0) + 1
-    return {
-        "scenario": sc.name,
-        "controller": name,
-        "steps": int(len(t_s) - 1),
-        "dt_s": sc.dt_s,
-        "hold_window_s": [lo, hi],
-        "pointing_rms_arcsec": _rms(pw),
-        "pointing_max_arcsec": _max(pw),
-        "fallbacks": len(fallbacks),
-        "fallback_reasons": reasons,
-        "solve_time_ms": time_stats(solve_ms),
-        "peak_power_W": float(np.max(power)),
-        "max_abs_dT_K": float(np.max(np.abs(dT))),
-        "final_rate_radps": sc.model.layout.rate_radps(X[-1]).tolist(),
-        "pointing_kind": pointing_kind(sc),
-        "steady_window_s": [s_lo, s_hi],
-        "steady_pointing_rms_arcsec": _rms(ps),
-        "steady_pointing_max_arcsec": _max(ps),
-        "rate_error_rms_radps": _rms(rate_err[win]),
-        "rate_error_max_radps": _max(rate_err[win]),
-        "steady_rate_error_rms_radps": _rms(rate_err[steady]),
-        "final_rate_error_radps": float(rate_err[-1]),
-    }

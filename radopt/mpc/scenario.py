@@ -23,7 +23,12 @@ from radopt.estimation.config import (
 from radopt.estimation.control_filter import ControlFilterConfig
 from radopt.log import logger
 from radopt.mpc.base import Reference
-from radopt.mpc.nmpc import NmpcSettings
+from radopt.mpc.settings import (
+    NmpcSettings,
+    PdSettings,
+    TorqueSettings,
+    default_model_dt_s,
+)
 from radopt.pointing import PointingSettings
 from radopt.scenario import (
     DURATION_KEY,
@@ -38,24 +43,9 @@ from radopt.scenario import (
     read_mismatch,
     resolve_spacecraft,
 )
+from radopt.settings import Settings
 
-CONTROLLERS = ("full", "full-dense", "full-ipopt", "torque", "pd")
-"""Controllers a scenario can be flown with (docs/mpc.md)."""
-COMPARED_CONTROLLERS = ("full", "torque", "pd")
-"""The ones `compare-controllers` flies unless told otherwise (full-ipopt is the slow reference)."""
 RPM = 2 * np.pi / 60
-DEFAULT_MODEL_DT_S = 1.0
-"""The MPCs' model interval unless set: 1 s (as a whole multiple of the control interval), so
-a faster control rate keeps the same horizon in seconds."""
-DEFAULT_HORIZON_S = 10.0
-"""The NMPC's horizon unless set: 10 s."""
-
-
-def default_model_dt_s(dt_s: float) -> float:
-    """DEFAULT_MODEL_DT_S as the nearest whole multiple (at least one) of dt_s, s."""
-    return max(1, round(DEFAULT_MODEL_DT_S / dt_s)) * dt_s
-
-
 KEYS: dict[str, Key] = {
     # [problem]
     "problem.name": Key("string", "name in outputs", doc_default="the file's stem"),
@@ -127,65 +117,6 @@ KEYS: dict[str, Key] = {
     "failures.pair": Key("integer", "index of the failed pair (0 .. pairs - 1)", "", 0, 10_000),
     # [limits] (defaults: the spacecraft's)
     **LIMIT_KEYS,
-    # [nmpc]
-    "nmpc.horizon": Key(
-        "integer",
-        "prediction horizon in model intervals (instead of horizon_s)",
-        "intervals",
-        2,
-        200,
-        doc_default="horizon_s / dt_s",
-        ceiling=True,
-    ),
-    "nmpc.horizon_s": Key(
-        "number",
-        "prediction horizon as a time: a whole number of dt_s (instead of horizon)",
-        "s",
-        0.0,
-        1e5,
-        DEFAULT_HORIZON_S,
-        lo_open=True,
-    ),
-    "nmpc.codegen": Key(
-        "boolean",
-        "compile the full NMPC's stage function to C (cached on disk; the CasADi virtual "
-        "machine if false or if no C compiler is found)",
-        default=True,
-    ),
-    "nmpc.dt_s": Key(
-        "number",
-        "model interval: a whole multiple of problem.dt_s",
-        "s",
-        1e-3,
-        100.0,
-        doc_default="1 s, as the nearest whole multiple of problem.dt_s",
-    ),
-    "nmpc.substeps": Key("integer", "RK4 steps per model interval", "", 1, 20, 1, ceiling=True),
-    "nmpc.theta_scale_arcsec": Key(
-        "number", "attitude error that costs one unit", "arcsec", 0.0, 3600.0, 1.0, lo_open=True
-    ),
-    "nmpc.rate_scale_radps": Key(
-        "number", "rate error that costs one unit", "rad/s", 0.0, 1.0, 2e-7, lo_open=True
-    ),
-    "nmpc.w_attitude": Key("number", "attitude weight", "1", 0.0, 1e9, 1.0),
-    "nmpc.w_rate": Key("number", "rate weight", "1", 0.0, 1e9, 0.01),
-    "nmpc.w_current": Key("number", "current weight", "1", 0.0, 1e9, 1e-3),
-    "nmpc.w_current_rate": Key("number", "current-rate weight", "1", 0.0, 1e9, 1e-2),
-    # [pd]
-    "pd.wn_radps": Key("number", "PD natural frequency", "rad/s", 0.0, 10.0, 0.15, lo_open=True),
-    "pd.zeta": Key("number", "PD damping ratio", "1", 0.0, 10.0, 0.9, lo_open=True),
-    # [torque]
-    "torque.horizon": Key("integer", "torque-MPC horizon", "steps", 2, 1000, 20, ceiling=True),
-    "torque.dt_s": Key(
-        "number",
-        "prediction interval of the torque MPC (its horizon is horizon x dt_s)",
-        "s",
-        1e-3,
-        100.0,
-        doc_default="1 s, as the nearest whole multiple of problem.dt_s",
-    ),
-    "torque.lag_s": Key("number", "modelled response of the inner dT loop", "s", 1e-3, 1000.0, 1.5),
-    "torque.w_tau": Key("number", "torque-rate weight", "1", 0.0, 1e12, 1e3),
     # [actuator]
     "actuator.dac_bits": Key(
         "integer",
@@ -215,24 +146,25 @@ KEYS: dict[str, Key] = {
     "pointing.pde_separation_s": Key(
         "number", "time between the starts of the PDE's two windows", "s", 1e-3, 1e6, 60.0
     ),
-    # [control_filter] (radopt.estimation.control_filter, docs/pointing.md)
-    "control_filter.enabled": Key(
-        "boolean",
-        "fly the controllers on the model-based control filter (false: on the estimate)",
-        default=True,
-    ),
-    "control_filter.rate_noise_radps_per_sqrt_s": Key(
-        "number", "unmodelled torque / inertia, white (q_w)", "rad/s^1.5", 0.0, 1.0, 1e-6
-    ),
-    "control_filter.disturbance_noise_radps2_per_sqrt_s": Key(
-        "number", "random walk of the residual acceleration (q_d)", "rad/s^2.5", 0.0, 1.0, 1e-9
-    ),
-    "control_filter.attitude_covariance_inflation": Key(
-        "number", "factor on the estimator's attitude covariance (kappa)", "1", 1.0, 1e6, 1.0
-    ),
 }
-"""Every key of a closed-loop scenario file beyond radopt.scenario.KEYS and the [sensors.*] /
-[estimator] tables of radopt.estimation.config (docs/keys.md)."""
+"""Keys of a closed-loop scenario file read here beyond radopt.scenario.KEYS, the [sensors.*] /
+[estimator] tables of radopt.estimation.config and the settings tables (settings_tables)."""
+
+
+def settings_tables() -> tuple[type[Settings], ...]:
+    """The scenario's tables declared as `radopt.settings.Settings` ([nmpc], [pd], [torque],
+    [control_filter]); each is the MpcScenario field of its TABLE name. Looked up when called,
+    so a subclass put in their place is read, documented and dispersible alike."""
+    return (NmpcSettings, PdSettings, TorqueSettings, ControlFilterConfig)
+
+
+def scenario_keys() -> dict[str, Key]:
+    """Every key of a closed-loop scenario file read here (docs/keys.md): KEYS and the
+    settings tables' declarations."""
+    out = dict(KEYS)
+    for table in settings_tables():
+        out.update(table.keys())
+    return out
 
 
 def _whole_steps(what: str, duration: float, dt: float) -> int:
@@ -278,8 +210,8 @@ class MpcScenario:
     delay_steps: int
     failures: tuple[tuple[float, int], ...]
     nmpc: NmpcSettings
-    pd: dict
-    torque: dict
+    pd: PdSettings
+    torque: TorqueSettings
     allocator: str
     late_fraction: float
     seed: int
@@ -465,24 +397,11 @@ def load_scenario(
     if not kn[0] < kn[1]:
         raise lim.fail("knudsen", f"need low < high, got {kn.tolist()}")
     nm = root.sub("nmpc", required=False)
-    nm.unknown_keys(
-        {
-            "horizon",
-            "horizon_s",
-            "codegen",
-            "dt_s",
-            "substeps",
-            "w_attitude",
-            "w_rate",
-            "w_current",
-            "w_current_rate",
-            "theta_scale_arcsec",
-            "rate_scale_radps",
-        }
-    )
+    nk = NmpcSettings.keys()
+    nm.unknown_keys(NmpcSettings.key_names())
     # the NMPC's model interval: a whole number of control intervals (the plan shifts by one
     # model interval every that many control steps)
-    dt_model = nm.key(KEYS, "nmpc.dt_s", default_model_dt_s(dt))
+    dt_model = nm.key(nk, "nmpc.dt_s", default_model_dt_s(dt))
     ratio = dt_model / dt
     if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise nm.fail(
@@ -493,9 +412,9 @@ def load_scenario(
     if nm.has("horizon_s") and nm.has("horizon"):
         raise nm.fail("horizon_s", "give horizon (intervals) or horizon_s (seconds), not both")
     if nm.has("horizon"):
-        horizon = nm.key(KEYS, "nmpc.horizon", 10)
+        horizon = nm.key(nk, "nmpc.horizon", 10)
     else:  # a time: 10 s unless set, whatever the control rate
-        h_s = nm.key(KEYS, "nmpc.horizon_s")
+        h_s = nm.key(nk, "nmpc.horizon_s")
         n_h = h_s / dt_model
         if not nm.has("horizon_s"):
             n_h = max(2.0, float(round(n_h)))
@@ -506,26 +425,17 @@ def load_scenario(
                 f"got {h_s!r}",
             )
         horizon = int(round(n_h))
-        h_max = int(KEYS["nmpc.horizon"].hi or 0)
+        h_max = int(nk["nmpc.horizon"].hi or 0)
         if horizon > h_max:
             raise nm.fail(
                 "horizon_s",
                 f"{h_s:g} s is {horizon} intervals of {dt_model:g} s; at most {h_max}",
             )
     _warn_short_horizon(root.fname, nm, model, horizon * dt_model)
-    nmpc = NmpcSettings(
+    nmpc = NmpcSettings.read(
+        nm,
         horizon=horizon,
-        codegen=nm.key(KEYS, "nmpc.codegen"),
         dt_s=dt_model,
-        substeps=nm.key(KEYS, "nmpc.substeps"),
-        # the attitude and rate errors that cost one unit: match them to what the sensing
-        # resolves (1 arcsec and 2e-7 rad/s suit the truth; a star tracker wants ~10x more)
-        theta_scale_rad=nm.key(KEYS, "nmpc.theta_scale_arcsec") * np.pi / 648000.0,
-        rate_scale_radps=nm.key(KEYS, "nmpc.rate_scale_radps"),
-        w_attitude=nm.key(KEYS, "nmpc.w_attitude"),
-        w_rate=nm.key(KEYS, "nmpc.w_rate"),
-        w_current=nm.key(KEYS, "nmpc.w_current"),
-        w_current_rate=nm.key(KEYS, "nmpc.w_current_rate"),
         dT_max_K=sc.limits.dT_max_K,
         dT_uncertainty_K=dT_knowledge_K(est_cfg.type, sensors),
         power_max_W=sc.limits.power_max_W,
@@ -535,10 +445,7 @@ def load_scenario(
     kn_src = (
         f"problem file {lim.fname}" if lim.has("knudsen") else "default (the transitional regime)"
     )
-    pd = root.sub("pd", required=False)
-    pd.unknown_keys({"wn_radps", "zeta"})
     tq = root.sub("torque", required=False)
-    tq.unknown_keys({"horizon", "dt_s", "lag_s", "w_tau"})
     act = root.sub("actuator", required=False)
     act.unknown_keys({"dac_bits"})
     return MpcScenario(
@@ -560,16 +467,10 @@ def load_scenario(
         delay_steps=sen.key(KEYS, "sensors.delay_steps"),
         failures=tuple(sorted(fails)),
         nmpc=nmpc,
-        pd={
-            "wn_radps": pd.key(KEYS, "pd.wn_radps"),
-            "zeta": pd.key(KEYS, "pd.zeta"),
-        },
-        torque={
-            "horizon": tq.key(KEYS, "torque.horizon"),
-            "lag_s": tq.key(KEYS, "torque.lag_s"),
-            "model_dt_s": _model_dt(tq, "torque.dt_s", dt),
-            "w_tau": tq.key(KEYS, "torque.w_tau"),
-        },
+        pd=PdSettings.read(root.sub("pd", required=False)),
+        torque=TorqueSettings.read(
+            tq, model_dt_s=tq.key(TorqueSettings.keys(), "torque.dt_s", default_model_dt_s(dt))
+        ),
         allocator=_allocator(pr),
         late_fraction=pr.key(KEYS, "problem.late_fraction"),
         seed=pr.key(KEYS, "problem.seed"),
@@ -622,19 +523,7 @@ def _control_filter(root, estimator: str = "mekf") -> ControlFilterConfig:
             "true state)",
             root.fname,
         )
-    names = (
-        "enabled",
-        "rate_noise_radps_per_sqrt_s",
-        "disturbance_noise_radps2_per_sqrt_s",
-        "attitude_covariance_inflation",
-    )
-    t.unknown_keys(set(names))
-    return ControlFilterConfig(**{n: t.key(KEYS, f"control_filter.{n}") for n in names})
-
-
-def _model_dt(t, name: str, dt: float) -> float:
-    """An MPC's model interval: the key if set, else 1 s as a whole multiple of dt."""
-    return t.key(KEYS, name, default_model_dt_s(dt))
+    return ControlFilterConfig.read(t)
 
 
 SHORT_HORIZON_FRACTION = 1.0 / 3.0

@@ -23,8 +23,10 @@ import numpy as np
 
 from radopt.dynamics.layout import StateLayout
 from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
-
-ARCSEC_RAD = np.pi / 648000.0  # one arcsecond, rad
+from radopt.estimation import AttitudeEstimator, EstimationRecorder, SensorSuite
+from radopt.estimation.control_filter import ControlFilter, ControlFilterConfig
+from radopt.estimation.rotation import quat_exp
+from radopt.units import ARCSEC_RAD
 
 
 class Sensing:
@@ -128,8 +130,6 @@ def make_sensing(sc):
             noise_rate_radps=sc.noise_rate_radps,
             seed=sc.seed,
         )
-    from radopt.estimation import AttitudeEstimator, EstimationRecorder, SensorSuite
-    from radopt.estimation.rotation import quat_exp
 
     lay = sc.model.layout
     plant_seq, init_seq = np.random.SeedSequence(sc.seed).spawn(2)
@@ -151,12 +151,8 @@ def make_sensing(sc):
     cf = None
     cfg = getattr(sc, "control_filter", None)
     if cfg is None:
-        from radopt.estimation.control_filter import ControlFilterConfig
-
         cfg = ControlFilterConfig()
     if cfg.enabled:
-        from radopt.estimation.control_filter import ControlFilter
-
         P0 = np.eye(3) * sc.estimator.initial_attitude_sigma_rad**2
         sig_w = sc.sensors.gyro.arw_rad_per_sqrt_s / np.sqrt(sc.sensors.gyro.period_s)
         cf = ControlFilter(sc.model, sc.controller_params, x_guess, P0, sig_w, cfg)

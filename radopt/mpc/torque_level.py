@@ -14,6 +14,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from radopt.allocation import make_allocator, problem_from_spacecraft
+from radopt.allocation.attainable import attainable_set
 from radopt.dynamics.disturbances import srp_force_torque_body
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
@@ -222,8 +223,6 @@ class TorqueMPC(_TorqueLevelBase):
         Ad, Bd, Ed = M[:9, :9], M[:9, 9:12], M[:9, 12:15]
         # torque scale: the allocator's authority; scaled variables are O(1)
         if torque_box_Nm is None:
-            from radopt.allocation.attainable import attainable_set
-
             torque_box_Nm = 0.5 * attainable_set(self.problem, n_dirs=400).axis_authority_Nm
         self.tau_box = np.asarray(torque_box_Nm, dtype=float)
         ts = self.tau_box

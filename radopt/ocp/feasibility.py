@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from radopt.ocp.problem import OcpProblem
+from radopt.ocp.transcription import axis_authority_Nm, thermal_lag_s
 from radopt.spacecraft.geometry import effectiveness_matrix_Nm_per_K, fibonacci_sphere
 
 NULL_ANGLE_RAD = 1e-9
@@ -76,7 +77,6 @@ class TimeBound:
 
 def time_lower_bound(p: OcpProblem) -> TimeBound | None:
     """The bang-bang lower bound on the final time; None when none applies (slew not at rest)."""
-    from radopt.ocp.transcription import axis_authority_Nm
 
     tau = actuator_torque_max_Nm(p)
     dist = disturbance_torque_max_Nm(p)
@@ -154,7 +154,6 @@ def rigid_time_estimate_s(p: OcpProblem) -> float:
     with tau_e the largest torque along e (LP over the dT box). Not a hard bound (a free slew
     can beat the eigenaxis), the time the eigenaxis manoeuvre would take without thermal lag.
     """
-    from radopt.ocp.transcription import axis_authority_Nm
 
     J = p.params.inertia_kgm2
     if p.maneuver == "slew":
@@ -174,7 +173,6 @@ def time_budget_note(p: OcpProblem, bound: TimeBound | None) -> str | None:
     thermal lag of the time guess. E.g. ``problem.max_time_s = 2400 s is only 1.02x the
     bang-bang bound 2356 s ...``. Slews that do not start at rest get no note.
     """
-    from radopt.ocp.transcription import thermal_lag_s
 
     if bound is None:
         return None

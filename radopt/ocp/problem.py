@@ -23,6 +23,7 @@ from radopt.scenario import (
     read_disturbances,
     resolve_spacecraft,
 )
+from radopt.spacecraft.geometry import effectiveness_matrix_Nm_per_K, max_torque_along
 from radopt.spacecraft.model import Spacecraft
 
 OBJECTIVES = ("min_time", "min_energy", "min_peak_power")
@@ -231,7 +232,6 @@ class OcpProblem:
 def axis_authority_Nm(sc: Spacecraft, dT_max_K: float) -> np.ndarray:
     """Largest pure torque about each body axis with every pair within +-dT_max_K, N m (an
     LP over the effectiveness matrix: radopt.spacecraft.geometry.max_torque_along)."""
-    from radopt.spacecraft.geometry import effectiveness_matrix_Nm_per_K, max_torque_along
 
     B = effectiveness_matrix_Nm_per_K(sc)
     umax = np.full(B.shape[1], float(dT_max_K))

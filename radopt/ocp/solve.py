@@ -10,8 +10,9 @@ from typing import Any
 
 import numpy as np
 
+from radopt.dynamics.open_loop import write_trajectory_csv
 from radopt.dynamics.plant import Plant, Trajectory
-from radopt.dynamics.quaternion import attitude_error_small_rad
+from radopt.dynamics.quaternion import attitude_error_small_rad, quat_from_axis_angle, quat_multiply
 from radopt.errors import PlantError
 from radopt.jsonio import write_json
 from radopt.ocp.feasibility import (
@@ -35,6 +36,8 @@ from radopt.ocp.transcription import (
     symmetry_breaking_guess,
     time_guess_s,
 )
+from radopt.provenance import provenance
+from radopt.scenario import file_limits_report
 from radopt.signals import InterruptGuard
 from radopt.status import SolveStatus, status_from_ipopt
 
@@ -581,7 +584,6 @@ def coast_after(
     (q(T) (x) exp(w_target t); for a slew: q(T) itself), in arcsec; the rate is the largest
     |w(t) - w_target| over the coast, rad/s. Disturbance torques act during the coast.
     """
-    from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
 
     lay = p.model.layout
     n = max(1, int(np.ceil(coast_s / POST_COAST_STEP_S)))
@@ -706,8 +708,6 @@ def summary_extras(prob: OcpProblem) -> dict:
     """summary.json's "limits" (in force, with where each came from) and "provenance" of an
     OCP (problem file over spacecraft file over the one default; docs/keys.md); empty for a
     problem built without a file (source "")."""
-    from radopt.provenance import provenance
-    from radopt.scenario import file_limits_report
 
     if not prob.source:
         return {}
@@ -759,7 +759,6 @@ def write_outputs(p: OcpProblem, res: OcpResult, out_dir: str | Path) -> list[Pa
     traj = res.resim.trajectory
     if traj is not None:
         traj.save_npz(out / "resim.npz")
-        from radopt.dynamics.open_loop import write_trajectory_csv
 
         write_trajectory_csv(traj, p.model, out / "resim.csv")
         from radopt.ocp.plots import plot_ocp

@@ -35,6 +35,7 @@ import scipy.sparse as sps
 from radopt.compiled import compile_functions
 from radopt.dynamics.params import unpack
 from radopt.ocp.problem import OcpProblem
+from radopt.ocp.transcription import Scaling, interval_outputs, path_limits, path_rows
 
 SPLIT_CHECK_RTOL = 1e-10
 """The split thermal interval must reproduce the model's RK4 step to this relative error
@@ -67,7 +68,6 @@ def constants_vector(p: OcpProblem, sc) -> np.ndarray:
     """The constants input s of the derivative functions: (x_off, x_sc, u_sc, 1/N,
     path_limits (4)). The model parameters stay numbers in the code: folded in, the compiled
     Hessian is a third smaller and faster than with them as inputs."""
-    from radopt.ocp.transcription import path_limits
 
     return np.concatenate([sc.x_off, sc.x_sc, sc.u_sc, [1.0 / p.intervals], path_limits(p)])
 
@@ -96,7 +96,6 @@ def _split_constants(p: OcpProblem, s):
 
 def _direct(p: OcpProblem, compile_it: bool) -> IntervalDerivatives:
     """J and H of the whole interval function by SX (ideal actuator, collocation)."""
-    from radopt.ocp.transcription import interval_outputs
 
     degree = 3 if p.method == "collocation" else 0
     ins, s = _symbols(p, degree)
@@ -134,7 +133,6 @@ def _thermal_split(p: OcpProblem):
     th: (z_th, v, T, s) -> (z_th at the end, path rows, stage torques (3, 4M) as a column);
     rb: (z_rb, T, stage torques, s) -> z_rb at the end. z_rb = scaled attitude and rate (7).
     """
-    from radopt.ocp.transcription import path_rows
 
     m, M = p.model, p.substeps
     rbs, ths = _split_slices(p)
@@ -231,7 +229,6 @@ def _split_pieces(p: OcpProblem):
 
 def _check_split(p: OcpProblem, th, rb) -> str:
     """'' when the split interval reproduces the model's interval function at a random point."""
-    from radopt.ocp.transcription import Scaling, interval_outputs
 
     ins, s = _symbols(p, 0)
     xo, xs, us, consts = _split_constants(p, s)

@@ -15,9 +15,11 @@ from radopt.config import TomlReader as _Reader
 from radopt.errors import InputError
 from radopt.log import logger
 from radopt.physics.gas import Gas, get_gas
+from radopt.physics.knudsen import PAPER_BOUNDS
 from radopt.physics.ted import TedParams
 from radopt.problems import DEFAULT_SPACECRAFT_REF, PROBLEMS_DIR, resolve_problem
 from radopt.spacecraft.model import Limits, Spacecraft, Surface, Vane, VanePair
+from radopt.spacecraft.thermal import pair_thermal, steady_pair_current_A
 
 DEFAULT_SPACECRAFT = PROBLEMS_DIR / DEFAULT_SPACECRAFT_REF
 
@@ -244,7 +246,6 @@ def _ted(r: _Reader, inherited: TedParams | None) -> TedParams:
 
 def _check_teds_hold(lim: _Reader, pairs: list[VanePair], dT_max_K: float, sink_K: float) -> None:
     """Raise unless every pair's TEDs can hold +-dT_max_K at the sink temperature (steady)."""
-    from radopt.spacecraft.thermal import pair_thermal, steady_pair_current_A
 
     for p in pairs:
         try:
@@ -279,7 +280,6 @@ def knudsen_warnings(pairs, sink_K: float, fname: str = "spacecraft") -> list[st
 
     The force model (paper eqs. 1-3) holds for 0.001 <= Kn <= 10; outside it the computed
     forces are extrapolations (the model is not refused: a design study may go there)."""
-    from radopt.physics.knudsen import PAPER_BOUNDS
 
     lo, hi = PAPER_BOUNDS.kn_low, PAPER_BOUNDS.kn_high
     groups: dict[tuple[str, float, float], list[int]] = {}

@@ -1,0 +1,147 @@
+"""The keys a campaign may disperse, and the checks that a dispersion acts in its scenario.
+
+A leaf of the campaign package: spec (reading a campaign file), draws and apply use it, and
+it imports none of them. The world's keys are listed here (DISPERSIBLE); the controllers'
+and the control filter's come from their settings declarations (radopt.settings), so a
+setting declared there is dispersible with no edit here.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import TYPE_CHECKING
+
+from radopt.errors import InputError
+from radopt.mpc.registry import readers_of
+from radopt.mpc.scenario import load_scenario, settings_tables
+
+if TYPE_CHECKING:
+    from radopt.campaign.spec import CampaignSpec
+
+INITIAL_ERRORS = ("initial.attitude_error_deg", "initial.rate_error_radps")
+
+_SENSOR_KEYS = {
+    "sensors.star_tracker.rate_hz": None,
+    "sensors.star_tracker.sigma_cross_arcsec": None,
+    "sensors.star_tracker.sigma_roll_arcsec": None,
+    "sensors.star_tracker.latency_s": None,
+    "sensors.gyro.rate_hz": None,
+    "sensors.gyro.arw_rad_per_sqrt_s": None,
+    "sensors.gyro.rrw_rad_per_s_sqrt_s": None,
+    "sensors.gyro.bias_initial_radps": 3,
+    "sensors.gyro.scale_factor_error": 3,
+    "sensors.gyro.quantisation_radps": None,
+    "sensors.thermistors.rate_hz": None,
+    "sensors.thermistors.sigma_K": None,
+    "sensors.thermistors.quantisation_K": None,
+    "sensors.fine_guidance.sigma_arcsec": None,
+    "sensors.fine_guidance.rate_hz": None,
+    "sensors.fine_guidance.latency_s": None,
+}
+_TRUTH_SENSOR_KEYS = {"sensors.attitude_noise_arcsec": None, "sensors.rate_noise_radps": None}
+
+DISPERSIBLE: dict[str, int | None | str] = {
+    "mismatch.force_gain": None,
+    "mismatch.inertia_scale": 3,
+    "mismatch.alpha_scale": None,
+    "mismatch.gap_conductance_scale": None,
+    "mismatch.ted_conductance_scale": None,
+    "mismatch.sink_temperature_offset_K": None,
+    "disturbances.sun_I": 3,
+    "disturbances.srp_pressure_N_per_m2": None,
+    "disturbances.torque_const_Nm": 3,
+    "disturbances.altitude_m": None,
+    "problem.command_latency_s": None,
+    "initial.w_radps": 3,
+    "initial.attitude_error_deg": None,
+    "initial.rate_error_radps": None,
+    "failures": "list",
+    **_SENSOR_KEYS,
+    **_TRUTH_SENSOR_KEYS,
+}
+"""Dispersible keys of the world the design flies in: None a number, n a vector of n, "list"
+a whole value (choice only). The settings tables add theirs (dispersible_keys)."""
+
+
+def dispersible_keys() -> dict[str, int | None | str]:
+    """Every dispersible key: DISPERSIBLE and those the scenario's settings tables declare
+    dispersible (radopt.mpc.scenario.settings_tables: controller and filter tuning)."""
+    out = dict(DISPERSIBLE)
+    for table in settings_tables():
+        out.update(table.dispersible())
+    return out
+
+
+def _settings_table(key: str):
+    """The settings table (radopt.settings.Settings subclass) that holds key, or None."""
+    prefix = key.split(".", 1)[0]
+    return next((t for t in settings_tables() if t.TABLE == prefix), None)
+
+
+def key_components(key: str) -> int | None:
+    """Number of components of a vector key (None: a number or a whole value)."""
+    n = dispersible_keys().get(key)
+    return n if isinstance(n, int) else None
+
+
+@lru_cache(maxsize=8)
+def _base(path: str, duration_s: float | None, estimator: str | None):
+    return load_scenario(path, duration_s=duration_s, estimator=estimator)
+
+
+def base_scenario(spec: CampaignSpec):
+    """The scenario as its file states it (with the campaign's duration and estimator)."""
+    return _base(spec.scenario, spec.duration_s, spec.estimator)
+
+
+def check_dispersions(spec: CampaignSpec) -> None:
+    """Every dispersion names a dispersible key that acts in this scenario (InputError)."""
+    sc = base_scenario(spec)
+    truth = sc.estimator.type == "truth"
+    dispersible = dispersible_keys()
+    for i, d in enumerate(spec.dispersions):
+        where = f"{spec.source}: dispersions[{i}].key"
+        if d.key not in dispersible:
+            hint = ""
+            if d.key.startswith(("limits.", "estimator.")):
+                hint = " (the limits and the estimator are the design under test)"
+            elif d.key.startswith("spacecraft"):
+                hint = " (the spacecraft is the controllers' model: disperse the plant, mismatch.*)"
+            elif d.key in ("initial.q", "problem.seed"):
+                hint = (
+                    " (initial.q is the reference too: use initial.attitude_error_deg; the "
+                    "seed is drawn per run)"
+                )
+            raise InputError(
+                f"{where}: {d.key!r} is not dispersible{hint}; dispersible keys: "
+                f"{', '.join(dispersible)}"
+            )
+        table = _settings_table(d.key)
+        # [pd] is read by every controller: the PD is everyone's last-resort backup
+        users = readers_of(table.TABLE) if table is not None and table.TABLE != "pd" else ()
+        if users and spec.controller not in users:
+            raise InputError(
+                f"{where}: {d.key!r} does nothing here: the campaign flies the "
+                f"{spec.controller!r} controller, which reads no [{table.TABLE}] "
+                f"(that table is {', '.join(users)}'s)"
+            )
+        if table is not None and table.TABLE == "control_filter" and truth:
+            raise InputError(
+                f"{where}: {d.key!r} does nothing here: the scenario flies on the truth "
+                f"(estimator type 'truth'), which has no control filter"
+            )
+        if d.key in _SENSOR_KEYS and truth:
+            raise InputError(
+                f"{where}: {d.key!r} does nothing here: the scenario flies on the truth "
+                f"(estimator type 'truth'); disperse sensors.attitude_noise_arcsec / "
+                f"sensors.rate_noise_radps, or fly the estimator"
+            )
+        if d.key in _TRUTH_SENSOR_KEYS and not truth:
+            raise InputError(
+                f"{where}: {d.key!r} is for the truth sensing only; this scenario flies the "
+                f"'{sc.estimator.type}' estimator on [sensors.star_tracker/gyro/thermistors]"
+            )
+        if dispersible[d.key] == "list" and d.dist != "choice":
+            raise InputError(f"{where}: {d.key!r} takes dist = 'choice' (whole values)")
+        if d.key in INITIAL_ERRORS and d.dist == "choice":
+            raise InputError(f"{where}: {d.key!r} takes a numeric distribution, not 'choice'")

@@ -1,0 +1,113 @@
+"""`radopt solve`: a slew or spin-up optimised, then re-simulated."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from radopt.cli.output import add_to_summary, emit_json, interrupted, print_limits
+from radopt.errors import InputError
+from radopt.jsonio import write_json
+from radopt.ocp import load_ocp, solve_ocp, write_outputs
+from radopt.ocp.feasibility import time_budget_note, time_lower_bound
+from radopt.ocp.progress import ProgressLine
+from radopt.ocp.solve import compare_eigenaxis, summary_extras
+from radopt.outdir import locked_out_dir
+from radopt.problems import resolve_problem
+
+
+def _solve_precheck_note(prob):
+    """The pre-check's tight-time-budget note for an OCP (None when the budget is roomy)."""
+
+    return time_budget_note(prob, time_lower_bound(prob))
+
+
+def _solve_progress_line(args: argparse.Namespace):
+    """IPOPT progress on stderr: on a terminal (not with --json), or asked for (--progress)."""
+
+    if args.progress or (not args.json and sys.stderr.isatty()):
+        return ProgressLine(sys.stderr)
+    return None
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    limit = args.time_limit
+    if limit is not None and not (math.isfinite(limit) and limit > 0):
+        raise InputError(f"--time-limit must be a finite number of seconds > 0, got {limit!r}")
+    src = resolve_problem(args.file, kind="ocp")
+    prob = load_ocp(src)
+    extras = summary_extras(prob)  # summary.json "limits" and "provenance"
+    if limit is not None:
+        prob = dataclasses.replace(prob, time_limit_s=float(limit))
+    if args.uncompiled:  # CasADi's own derivatives: the reference route ([solver] compiled)
+        prob = dataclasses.replace(prob, compiled=False)
+    out = Path(args.out or f"results/{prob.name}")
+    with locked_out_dir(out):
+        if not args.json:
+            print(
+                f"solving {prob.name} ({prob.objective}, {prob.intervals} intervals, "
+                f"{prob.model.actuator} actuator); IPOPT log: {out / 'ipopt.log'}",
+                flush=True,
+            )
+            note = _solve_precheck_note(prob)
+            if note is not None:
+                print(f"  pre-check: {note}", flush=True)
+        bar = _solve_progress_line(args)  # IPOPT's iterations on stderr (None: quiet)
+        try:
+            res = solve_ocp(prob, log_file=out / "ipopt.log", progress=bar)
+            if res.status.usable and prob.compare_eigenaxis and prob.maneuver == "slew":
+                res = compare_eigenaxis(
+                    prob, res, log_file=out / "ipopt_eigenaxis.log", progress=bar
+                )
+        except KeyboardInterrupt as exc:  # SIGINT or SIGTERM: say what was done, then stop
+            if bar is not None:
+                bar.close()
+            partial = dict(getattr(exc, "radopt_partial", {}) or {})
+            summary = {"name": prob.name, "status": "interrupted", **partial, **extras}
+            write_json(out / "summary.json", summary)
+            interrupted(exc, f"IPOPT stopped; summary in {out / 'summary.json'}")
+            raise
+        if bar is not None:
+            bar.close()
+        write_outputs(prob, res, out)
+        add_to_summary(out / "summary.json", extras)
+    d = res.to_dict()
+    d.update(extras)
+    d["out_dir"] = str(out)
+    if args.json:
+        emit_json(d)
+    else:
+        print(
+            f"status {res.outcome} ({res.solver_status}) after {res.iterations} iterations, "
+            f"{res.solve_time_s:.1f} s"
+        )
+        if res.status.usable:
+            r = d["resim"]
+            att = r["final_attitude_error_arcsec"]
+            print(
+                f"final time {res.final_time_s:.2f} s; re-simulated: attitude error "
+                f"{'n/a' if att is None else f'{att:.3g} arcsec'}, rate error "
+                f"{r['final_rate_error_radps']:.3g} rad/s, worst limit excess "
+                f"{100 * r['max_violation_rel']:.3g} %"
+            )
+            if r.get("post_coast_s"):
+                print(
+                    f"after {r['post_coast_s']:g} s of coast (currents off): drift "
+                    f"{r['post_coast_drift_arcsec']:.3g} arcsec, rate error "
+                    f"{r['post_coast_rate_radps']:.3g} rad/s"
+                )
+            if res.eigenaxis:
+                print(
+                    f"eigenaxis manoeuvre: {res.eigenaxis.final_time_s:.2f} s "
+                    f"({res.eigenaxis.time_ratio_eigenaxis_over_free:.3f}x the free "
+                    "minimum time)"
+                )
+        for msg in res.diagnosis:
+            print(f"  {msg}")
+        print_limits(extras["limits"])
+        print(f"outputs in {out}/")
+    return 0 if res.status.usable else 1

@@ -1,0 +1,277 @@
+"""Settings declared once: a frozen dataclass per TOML table, each field carrying its key.
+
+A field made by `setting` holds everything radopt knows of the setting: its default (SI), the
+TOML key that sets it (and the factor from the key's unit to SI), its kind, accepted range,
+unit and meaning (a `radopt.config.Key`), and whether a campaign may disperse it. From these
+one declaration come the file reader (`Settings.read`), the check on construction (from a
+file or from code alike: the same one-line error naming the key), the unknown-key check, the
+docs' key table (`Settings.keys`, docs/make_keys.py), the campaign's dispersible keys and
+the read-back of the applied value (`Settings.toml_value`).
+
+Symbolic values (CasADi expressions, which the compiled NMPC stage substitutes for its
+settings) are not checked: they stand in for values that were.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from radopt.config import Key, TomlReader, _unit
+from radopt.errors import InputError
+
+_META = "radopt.setting"
+
+_NO_KEY = object()
+
+
+@dataclass(frozen=True)
+class Declared:
+    """What a `setting` field declares: its key (range and default in the key's unit), the
+    TOML key name (None: set by code only, still checked), the factor from the key's unit to
+    the field's SI value, whether a campaign may disperse it, and whether None is allowed."""
+
+    key: Key
+    toml: str | None
+    to_si: float = 1.0
+    dispersible: bool = True
+    optional: bool = False
+
+
+def setting(
+    default: Any,
+    meaning: str,
+    unit: str = "",
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    kind: str | None = None,
+    n: int | None = None,
+    options: tuple[str, ...] = (),
+    ceiling: bool = False,
+    doc_default: str = "",
+    toml: Any = _NO_KEY,
+    to_si: float = 1.0,
+    dispersible: bool | None = None,
+    optional: bool = False,
+) -> Any:
+    """A dataclass field declaring one setting (see the module docstring).
+
+    default: the SI value; unit, lo, hi: in the TOML key's unit (value = key * to_si). kind
+    is inferred from the default (bool, int, float, tuple: "vector", str with options:
+    "choice") unless given. toml: the key name (default: the field's name, set by
+    `Settings.__init_subclass__`; None: not a file key). dispersible: numbers, integers and
+    vectors of file keys by default.
+    """
+    if kind is None:
+        if isinstance(default, bool):
+            kind = "boolean"
+        elif isinstance(default, int):
+            kind = "integer"
+        elif isinstance(default, float):
+            kind = "number"
+        elif isinstance(default, tuple):
+            kind, n = "vector", len(default) if n is None else n
+        elif isinstance(default, str):
+            kind = "choice" if options else "string"
+        else:
+            raise TypeError(f"setting {meaning!r}: give kind= for a default of {default!r}")
+    key_default: Any = default
+    if isinstance(default, float) and to_si != 1.0:
+        key_default = default / to_si
+    elif isinstance(default, tuple):
+        key_default = [float(v) / to_si for v in default]
+    key = Key(
+        kind,
+        meaning,
+        unit,
+        lo,
+        hi,
+        key_default,
+        lo_open=lo_open,
+        n=n,
+        options=options,
+        ceiling=ceiling,
+        doc_default=doc_default,
+    )
+    decl = {"key": key, "toml": toml, "to_si": to_si, "optional": optional}
+    if dispersible is not None:
+        decl["dispersible"] = dispersible
+    return dataclasses.field(default=default, metadata={_META: decl})
+
+
+def _symbolic(value: Any) -> bool:
+    return type(value).__module__.split(".")[0] == "casadi"
+
+
+def why_not(key: Key, value: Any, to_si: float = 1.0) -> tuple[str, Any] | None:
+    """(reason, the value in the key's unit) if value is not a valid SI value of key, else
+    None. The reasons are TomlReader's, so a setting built in code fails as a file does."""
+    kind = key.kind
+    if kind == "boolean":
+        return None if isinstance(value, bool) else ("expected true or false", value)
+    if kind in ("string", "choice"):
+        if not isinstance(value, str):
+            return ("expected a string", value)
+        if kind == "choice" and value not in key.options:
+            return (f"must be one of {', '.join(key.options)}", value)
+        return None
+    if kind == "integer":
+        if isinstance(value, bool) or not isinstance(value, int | np.integer):
+            return ("expected a whole number", value)
+        if key.lo is not None and value < key.lo:
+            return (f"must be >= {int(key.lo)}", value)
+        if key.hi is not None and value > key.hi:
+            return (f"must be <= {int(key.hi)}", value)
+        return None
+    if kind == "number":
+        if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
+            return ("expected a number", value)
+        shown = float(value) / to_si
+        if not math.isfinite(shown):
+            return ("must be finite", shown)
+        why = key.check(shown)
+        return (why + _unit(key), shown) if why else None
+    if kind == "vector":
+        try:
+            arr = np.asarray(value, dtype=float) / to_si
+        except (TypeError, ValueError):
+            return (f"expected {key.n} numbers", value)
+        shown = arr.tolist()
+        if arr.ndim != 1 or (key.n and arr.size != key.n):
+            return (f"expected {key.n} numbers", shown)
+        if not np.all(np.isfinite(arr)):
+            return ("must be finite", shown)
+        for v in arr:
+            why = key.check(float(v))
+            if why:
+                return (f"each component {why}{_unit(key)}", shown)
+        return None
+    raise TypeError(f"kind {kind!r} is not a setting's kind")
+
+
+class Settings:
+    """Base of the settings dataclasses (frozen, one per TOML table, named by TABLE).
+
+    A subclass declares its fields with `setting`; EXTRA_KEYS are keys of the table that the
+    loader reads itself to derive a field (e.g. [nmpc] horizon_s for horizon), documented
+    and accepted with the declared ones. `check` may add checks across fields.
+    """
+
+    TABLE: ClassVar[str] = ""
+    EXTRA_KEYS: ClassVar[dict[str, Key]] = {}
+
+    def __init_subclass__(cls, **kw: Any) -> None:
+        super().__init_subclass__(**kw)
+        cls._declared_cache = None
+
+    def __post_init__(self) -> None:
+        for f, d in self.declared():
+            value = getattr(self, f.name)
+            if value is None and d.optional:
+                continue
+            if _symbolic(value) or (isinstance(value, tuple) and any(map(_symbolic, value))):
+                continue
+            bad = why_not(d.key, value, d.to_si)
+            if bad:
+                raise InputError(f"{self.name_of(f.name)}: {bad[0]}, got {bad[1]!r}")
+        self.check()
+
+    def check(self) -> None:
+        """Checks across fields (InputError naming the key); none by default."""
+
+    @classmethod
+    def declared(cls) -> list[tuple[dataclasses.Field, Declared]]:
+        """(field, declaration) of every `setting` field, in field order."""
+        if cls.__dict__.get("_declared_cache") is None:
+            out = []
+            for f in dataclasses.fields(cls):
+                meta = f.metadata.get(_META)
+                if meta is None:
+                    continue
+                toml = f.name if meta["toml"] is _NO_KEY else meta["toml"]
+                k = meta["key"]
+                dispersible = meta.get(
+                    "dispersible", toml is not None and k.kind in ("number", "integer", "vector")
+                )
+                out.append(
+                    (
+                        f,
+                        Declared(
+                            key=k,
+                            toml=toml,
+                            to_si=meta["to_si"],
+                            dispersible=bool(dispersible and toml is not None),
+                            optional=meta["optional"],
+                        ),
+                    )
+                )
+            cls._declared_cache = out
+        return cls._declared_cache
+
+    @classmethod
+    def name_of(cls, field: str) -> str:
+        """How errors name a field: "table.key" for a file key, else "Class.field"."""
+        for f, d in cls.declared():
+            if f.name == field and d.toml is not None:
+                return f"{cls.TABLE}.{d.toml}"
+        return f"{cls.__name__}.{field}"
+
+    @classmethod
+    def keys(cls) -> dict[str, Key]:
+        """The table's file keys ("table.key" -> Key), declared fields then EXTRA_KEYS."""
+        out = {f"{cls.TABLE}.{d.toml}": d.key for _, d in cls.declared() if d.toml is not None}
+        out.update({f"{cls.TABLE}.{k}": v for k, v in cls.EXTRA_KEYS.items()})
+        return out
+
+    @classmethod
+    def key_names(cls) -> set[str]:
+        """The TOML key names the table accepts."""
+        return {name.split(".", 1)[1] for name in cls.keys()}
+
+    @classmethod
+    def dispersible(cls) -> dict[str, int | None]:
+        """Dispersible keys ("table.key" -> None for a number, n for a vector of n)."""
+        return {
+            f"{cls.TABLE}.{d.toml}": (d.key.n if d.key.kind == "vector" else None)
+            for _, d in cls.declared()
+            if d.dispersible
+        }
+
+    @classmethod
+    def read(cls, table: TomlReader, **given: Any) -> Any:
+        """The settings of a TOML table: the keys it sets, the field defaults for the others,
+        `given` for fields the caller derived. Unknown keys and bad values are InputErrors
+        naming the file and the key."""
+        table.unknown_keys(cls.key_names())
+        vals = dict(given)
+        for f, d in cls.declared():
+            if d.toml is None or f.name in vals or not table.has(d.toml):
+                continue
+            name = f"{cls.TABLE}.{d.toml}"
+            v = table.key({name: d.key}, name)
+            if d.key.kind == "vector":
+                v = tuple(float(x) * d.to_si for x in v)
+            elif d.key.kind == "number":
+                v = float(v) * d.to_si
+            vals[f.name] = v
+        try:
+            return cls(**vals)
+        except InputError as exc:
+            raise InputError(f"{table.fname}: {exc}") from None
+
+    def toml_value(self, key: str) -> Any:
+        """The value of file key `key` (no table prefix) in the key's unit: the read-back of a
+        dispersed setting."""
+        for f, d in self.declared():
+            if d.toml == key:
+                v = getattr(self, f.name)
+                if d.key.kind == "vector":
+                    return [float(x) / d.to_si for x in v]
+                return float(v) / d.to_si if d.key.kind == "number" else v
+        raise KeyError(f"{self.TABLE}.{key}")

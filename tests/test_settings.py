@@ -1,0 +1,192 @@
+"""Settings declared once (radopt.settings): one field declares a key's reading, checks, docs,
+dispersion and read-back; a settings object built in code fails as a file does."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+import radopt.mpc.scenario as mpc_scenario
+from radopt.campaign import apply as A
+from radopt.campaign import keys as K
+from radopt.campaign import load_campaign
+from radopt.errors import InputError
+from radopt.estimation.control_filter import ControlFilterConfig
+from radopt.mpc.scenario import load_scenario, settings_tables
+from radopt.mpc.settings import NmpcSettings, PdSettings, TorqueSettings
+from radopt.problems import resolve_problem
+from radopt.settings import setting
+
+ROOT = Path(__file__).resolve().parents[1]
+HOLD = resolve_problem("hold_srp")
+
+
+def _make_keys():
+    spec = importlib.util.spec_from_file_location("make_keys", ROOT / "docs" / "make_keys.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@dataclass(frozen=True)
+class _WithNewWeight(NmpcSettings):
+    """NmpcSettings and one more scalar: the one line a new [nmpc] setting takes."""
+
+    w_new: float = setting(0.5, "a weight added by the test", "1", lo=0.0, hi=10.0)
+
+
+@pytest.fixture
+def new_setting(monkeypatch):
+    """The loader, the docs and the campaign see _WithNewWeight in NmpcSettings' place."""
+    K._base.cache_clear()
+    monkeypatch.setattr(mpc_scenario, "NmpcSettings", _WithNewWeight)
+    yield
+    K._base.cache_clear()
+
+
+def test_a_new_nmpc_setting_is_parsed_validated_documented_and_dispersible(new_setting, tmp_path):
+    # parsed: the file's value reaches the scenario's settings
+    sc = load_scenario(HOLD, duration_s=10.0, overrides={"nmpc.w_new": 2.5})
+    assert type(sc.nmpc) is _WithNewWeight and sc.nmpc.w_new == 2.5
+    assert load_scenario(HOLD, duration_s=10.0).nmpc.w_new == 0.5  # absent: the default
+    # validated: from a file and from code, the same one-line error naming the key
+    with pytest.raises(InputError) as file_err:
+        load_scenario(HOLD, overrides={"nmpc.w_new": 11.0})
+    with pytest.raises(InputError) as code_err:
+        _WithNewWeight(w_new=11.0)
+    assert str(file_err.value) == "hold_srp.toml: nmpc.w_new: must be <= 10, got 11.0"
+    assert str(code_err.value) == "nmpc.w_new: must be <= 10, got 11.0"
+    # documented: docs/make_keys.py renders its row
+    row = "| `nmpc.w_new` | [0, 10] | 1 | 0.5 | a weight added by the test |"
+    assert row in _make_keys().render()
+    # dispersible: a campaign draws it, the run flies it, the table reads it back
+    assert K.dispersible_keys()["nmpc.w_new"] is None
+    camp = tmp_path / "c.toml"
+    camp.write_text(
+        '[campaign]\nscenario = "hold_srp"\ncontroller = "full"\nruns = 2\nseed = 3\n'
+        'duration_s = 5.0\n\n[[dispersions]]\nkey = "nmpc.w_new"\ndist = "uniform"\n'
+        "low = 1.0\nhigh = 2.0\n"
+    )
+    spec = load_campaign(camp)
+    run = A.scenario_for_run(spec, 1)
+    drawn = A.applied_value(spec, run, "nmpc.w_new")
+    assert 1.0 <= drawn <= 2.0 and run.nmpc.w_new == drawn
+    assert A.applied_columns(spec, run) == {"nmpc.w_new": drawn}
+
+
+def test_without_the_declaration_the_key_is_unknown():
+    with pytest.raises(InputError, match="nmpc.w_new: unknown key"):
+        load_scenario(HOLD, overrides={"nmpc.w_new": 2.5})
+
+
+def _past_the_edge(key):
+    """An out-of-range value of a numeric key (in the key's unit), or None if unbounded."""
+    if key.hi is not None:
+        return int(key.hi) + 1 if key.kind == "integer" else 2.0 * key.hi + 1.0
+    if key.lo is not None:
+        return int(key.lo) - 1 if key.kind == "integer" else key.lo - 1.0
+    return None
+
+
+def _every_bounded_file_setting():
+    out = []
+    for table in settings_tables():
+        for f, d in table.declared():
+            if d.toml is not None and d.key.kind in ("number", "integer"):
+                out.append((table, f.name, d))
+    return out
+
+
+@pytest.mark.parametrize(
+    "table, field, decl",
+    _every_bounded_file_setting(),
+    ids=lambda v: getattr(v, "toml", None) or getattr(v, "TABLE", None) or str(v),
+)
+def test_out_of_range_from_code_fails_as_from_a_file(table, field, decl):
+    """Every bounded file setting: past its edge in the file and in code, the same error
+    (the file's message is the code's with the file name in front)."""
+    bad = _past_the_edge(decl.key)
+    name = f"{table.TABLE}.{decl.toml}"
+    with pytest.raises(InputError) as file_err:
+        load_scenario(HOLD, duration_s=10.0, overrides={name: bad})
+    si = bad * decl.to_si if decl.key.kind == "number" else bad
+    with pytest.raises(InputError) as code_err:
+        table(**{field: si})
+    f_msg, c_msg = str(file_err.value), str(code_err.value)
+    assert f_msg.startswith(f"hold_srp.toml: {name}: must be ")
+    assert c_msg.startswith(f"{name}: must be ")
+    # the same reason; the value shown may differ in its last digit after the unit round trip
+    assert f_msg.split(", got ")[0] == "hold_srp.toml: " + c_msg.split(", got ")[0]
+    assert float(c_msg.split(", got ")[1]) == pytest.approx(float(bad), rel=1e-12)
+
+
+def test_nmpc_horizon_zero_in_code_is_the_files_error():
+    with pytest.raises(InputError) as file_err:
+        load_scenario(HOLD, overrides={"nmpc.horizon": 0})
+    with pytest.raises(InputError) as code_err:
+        NmpcSettings(horizon=0)
+    assert str(code_err.value) == "nmpc.horizon: must be >= 2, got 0"
+    assert str(file_err.value) == "hold_srp.toml: " + str(code_err.value)
+
+
+@pytest.mark.parametrize(
+    "bad, needle",
+    [
+        ({"horizon": 2.5}, "nmpc.horizon: expected a whole number, got 2.5"),
+        ({"codegen": 1}, "nmpc.codegen: expected true or false, got 1"),
+        ({"w_rate": float("nan")}, "nmpc.w_rate: must be finite, got nan"),
+        ({"knudsen": (1.0, 0.5)}, "NmpcSettings.knudsen: need low < high"),
+        ({"dT_max_K": -1.0}, "NmpcSettings.dT_max_K: must be > 0 K, got -1.0"),
+        ({"dT_max_K": 2.0, "dT_uncertainty_K": 1.5}, "dT_uncertainty_K: must be < dT_max_K / 2"),
+    ],
+)
+def test_settings_built_in_code_check_themselves(bad, needle):
+    with pytest.raises(InputError, match=None) as e:
+        NmpcSettings(**bad)
+    assert needle in str(e.value)
+
+
+def test_every_file_setting_reaches_its_field():
+    """Each declared key of [nmpc], [pd], [torque], [control_filter], set to another valid
+    value, changes exactly its field of the scenario's settings (none is accepted and
+    dropped)."""
+    base = load_scenario(HOLD, duration_s=10.0)
+    for table in settings_tables():
+        own = getattr(base, table.TABLE)
+        for f, d in table.declared():
+            if d.toml is None:
+                continue
+            k = d.key
+            if k.kind == "boolean":
+                new = not getattr(own, f.name)
+            elif k.kind == "integer":
+                new = int(k.lo) + 1 if getattr(own, f.name) != int(k.lo) + 1 else int(k.lo) + 2
+            else:
+                old = own.toml_value(d.toml)
+                new = old * 0.5 if old * 0.5 >= (k.lo or 0.0) and old else (k.lo + k.hi) / 2
+            name = f"{table.TABLE}.{d.toml}"
+            expect = {f.name}
+            if name == "nmpc.horizon":  # the horizon in intervals at 1 s: 3 intervals, 3 s
+                new = 3
+            elif name.endswith(".dt_s"):  # a whole multiple of problem.dt_s = 1 s
+                new = 2.0  # (hold_srp's horizon = 10 intervals stays 10)
+            sc = load_scenario(HOLD, duration_s=10.0, overrides={name: new})
+            got = getattr(sc, table.TABLE)
+            assert got.toml_value(d.toml) == pytest.approx(new), name
+            changed = {
+                g.name
+                for g in dataclasses.fields(got)
+                if getattr(got, g.name) != getattr(own, g.name)
+            }
+            assert changed == expect, (name, changed)
+
+
+def test_the_docs_list_every_declared_key():
+    text = (ROOT / "docs" / "keys.md").read_text()
+    for table in (NmpcSettings, PdSettings, TorqueSettings, ControlFilterConfig):
+        for name in table.keys():
+            assert f"| `{name}` |" in text, name
