@@ -86,10 +86,8 @@ def render() -> str:
             "Tables `[problem]`, `[initial]`, `[[phases]]`, `[disturbances]`, `[mismatch]`, "
             "`[sensors]`, `[estimator]`, `[[failures]]`, `[limits]`, `[nmpc]`, `[pd]`, "
             "`[torque]`, `[actuator]`, `[pointing]`, `[control_filter]` (the last two: "
-            "docs/pointing.md). The `[sensors.star_tracker]`, `[sensors.gyro]`, "
-            "`[sensors.thermistors]`, `[sensors.fine_guidance]` and `[estimator]` keys "
-            "(range-checked by `radopt.estimation.config`) are listed in docs/estimation.md. "
-            "`--duration` "
+            "docs/pointing.md); the sensors' and the estimator's models and defaults are in "
+            "docs/estimation.md. `--duration` "
             "shortens a run (a whole number of dt_s); the hold window is then cut at the "
             "run's end, and a run that ends before the window starts is scored over its "
             "whole length (a warning is logged).",

@@ -40,6 +40,7 @@ class Declared:
     to_si: float = 1.0
     dispersible: bool = True
     optional: bool = False
+    reader: Any = None  # kind "custom": reader(table, key) -> the SI value
 
 
 def setting(
@@ -59,14 +60,17 @@ def setting(
     to_si: float = 1.0,
     dispersible: bool | None = None,
     optional: bool = False,
+    reader: Any = None,
 ) -> Any:
     """A dataclass field declaring one setting (see the module docstring).
 
-    default: the SI value; unit, lo, hi: in the TOML key's unit (value = key * to_si). kind
+    default: the SI value; unit, lo, hi: in the TOML key's unit (value = key * to_si); n=0
+    for a vector of any length (1 to 100). kind
     is inferred from the default (bool, int, float, tuple: "vector", str with options:
-    "choice") unless given. toml: the key name (default: the field's name, set by
-    `Settings.__init_subclass__`; None: not a file key). dispersible: numbers, integers and
-    vectors of file keys by default.
+    "choice") unless given; kind "custom" is read by reader(table, key) -> SI value and
+    checked by the class's `check`. toml: the key name (default: the field's name; None: not
+    a file key). dispersible: numbers, integers and vectors of file keys by default (the
+    class's DISPERSIBLE).
     """
     if kind is None:
         if isinstance(default, bool):
@@ -76,7 +80,7 @@ def setting(
         elif isinstance(default, float):
             kind = "number"
         elif isinstance(default, tuple):
-            kind, n = "vector", len(default) if n is None else n
+            kind, n = "vector", len(default) if n is None else (n or None)
         elif isinstance(default, str):
             kind = "choice" if options else "string"
         else:
@@ -99,7 +103,7 @@ def setting(
         ceiling=ceiling,
         doc_default=doc_default,
     )
-    decl = {"key": key, "toml": toml, "to_si": to_si, "optional": optional}
+    decl = {"key": key, "toml": toml, "to_si": to_si, "optional": optional, "reader": reader}
     if dispersible is not None:
         decl["dispersible"] = dispersible
     return dataclasses.field(default=default, metadata={_META: decl})
@@ -113,6 +117,8 @@ def why_not(key: Key, value: Any, to_si: float = 1.0) -> tuple[str, Any] | None:
     """(reason, the value in the key's unit) if value is not a valid SI value of key, else
     None. The reasons are TomlReader's, so a setting built in code fails as a file does."""
     kind = key.kind
+    if kind == "custom":  # checked by the class's check()
+        return None
     if kind == "boolean":
         return None if isinstance(value, bool) else ("expected true or false", value)
     if kind in ("string", "choice"):
@@ -143,8 +149,8 @@ def why_not(key: Key, value: Any, to_si: float = 1.0) -> tuple[str, Any] | None:
         except (TypeError, ValueError):
             return (f"expected {key.n} numbers", value)
         shown = arr.tolist()
-        if arr.ndim != 1 or (key.n and arr.size != key.n):
-            return (f"expected {key.n} numbers", shown)
+        if arr.ndim != 1 or (key.n and arr.size != key.n) or not 1 <= arr.size <= 100:
+            return (f"expected {key.n or 'a list of 1 to 100'} numbers", shown)
         if not np.all(np.isfinite(arr)):
             return ("must be finite", shown)
         for v in arr:
@@ -165,12 +171,14 @@ class Settings:
 
     TABLE: ClassVar[str] = ""
     EXTRA_KEYS: ClassVar[dict[str, Key]] = {}
+    DISPERSIBLE: ClassVar[bool] = True  # the default of the numeric file keys
 
     def __init_subclass__(cls, **kw: Any) -> None:
         super().__init_subclass__(**kw)
         cls._declared_cache = None
 
     def __post_init__(self) -> None:
+        self.normalise()
         for f, d in self.declared():
             value = getattr(self, f.name)
             if value is None and d.optional:
@@ -182,8 +190,13 @@ class Settings:
                 raise InputError(f"{self.name_of(f.name)}: {bad[0]}, got {bad[1]!r}")
         self.check()
 
+    def normalise(self) -> None:
+        """Bring values to their declared form before the checks (e.g. a scalar for a
+        vector); none by default. Frozen: set with object.__setattr__."""
+
     def check(self) -> None:
-        """Checks across fields (InputError naming the key); none by default."""
+        """Checks across fields or of custom kinds (InputError naming the key); none by
+        default."""
 
     @classmethod
     def declared(cls) -> list[tuple[dataclasses.Field, Declared]]:
@@ -197,7 +210,8 @@ class Settings:
                 toml = f.name if meta["toml"] is _NO_KEY else meta["toml"]
                 k = meta["key"]
                 dispersible = meta.get(
-                    "dispersible", toml is not None and k.kind in ("number", "integer", "vector")
+                    "dispersible",
+                    cls.DISPERSIBLE and k.kind in ("number", "integer", "vector"),
                 )
                 out.append(
                     (
@@ -208,6 +222,7 @@ class Settings:
                             to_si=meta["to_si"],
                             dispersible=bool(dispersible and toml is not None),
                             optional=meta["optional"],
+                            reader=meta["reader"],
                         ),
                     )
                 )
@@ -232,7 +247,7 @@ class Settings:
     @classmethod
     def key_names(cls) -> set[str]:
         """The TOML key names the table accepts."""
-        return {name.split(".", 1)[1] for name in cls.keys()}
+        return {name[len(cls.TABLE) + 1 :] for name in cls.keys()}
 
     @classmethod
     def dispersible(cls) -> dict[str, int | None]:
@@ -254,6 +269,9 @@ class Settings:
             if d.toml is None or f.name in vals or not table.has(d.toml):
                 continue
             name = f"{cls.TABLE}.{d.toml}"
+            if d.reader is not None:
+                vals[f.name] = d.reader(table, d.toml)
+                continue
             v = table.key({name: d.key}, name)
             if d.key.kind == "vector":
                 v = tuple(float(x) * d.to_si for x in v)
@@ -275,3 +293,28 @@ class Settings:
                     return [float(x) / d.to_si for x in v]
                 return float(v) / d.to_si if d.key.kind == "number" else v
         raise KeyError(f"{self.TABLE}.{key}")
+
+
+def unit_vector(obj: Settings, field: str) -> None:
+    """Normalise a field of 3 numbers to unit length (None stays None); InputError naming
+    the key unless it is 3 finite numbers of norm 1 within 1e-3."""
+    raw = getattr(obj, field)
+    if raw is None:
+        return
+    try:
+        b = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError):
+        b = np.full(1, np.nan)
+    if b.shape != (3,) or not np.all(np.isfinite(b)):
+        raise InputError(f"{obj.name_of(field)}: expected 3 numbers, got {raw!r}")
+    n = float(np.linalg.norm(b))
+    if abs(n - 1.0) > 1e-3:
+        raise InputError(
+            f"{obj.name_of(field)}: must be a unit vector (|b| = 1 within 1e-3), got {b.tolist()}"
+        )
+    object.__setattr__(obj, field, tuple(float(v) for v in b / n))
+
+
+def read_3(table: TomlReader, key: str) -> tuple[float, ...]:
+    """Three finite numbers from a table (a reader for a custom-kind 3-vector)."""
+    return tuple(float(v) for v in table.vector(key, 3))

@@ -32,13 +32,13 @@ from radopt.estimation import (
 )
 from radopt.estimation.mekf import initial_covariance
 from radopt.estimation.rotation import (
-    ARCSEC_RAD,
     attitude_error_rad,
     qmul,
     quat_exp,
     quat_log,
 )
 from radopt.problems import resolve_problem
+from radopt.units import ARCSEC_RAD
 
 LAY = StateLayout(0, thermal=False)  # attitude-only truth for the MEKF tests
 Q_ID = np.array([1.0, 0.0, 0.0, 0.0])
@@ -652,7 +652,7 @@ def test_config_reads_the_documented_keys():
         ("star_tracker", "latency_s", -0.1, "must be >= 0"),
         ("gyro", "arw_rad_per_sqrt_s", -1e-5, "must be >= 0"),
         ("gyro", "rate_hz", "fast", "expected a number"),
-        ("gyro", "bias_initial_radps", [1.0, 0.0, 0.0], "within"),
+        ("gyro", "bias_initial_radps", [1.0, 0.0, 0.0], "each component must be <= 0.1"),
         ("thermistors", "sigma_K", -0.1, "must be >= 0"),
     ],
 )

@@ -15,9 +15,8 @@ from radopt.campaign import apply as A
 from radopt.campaign import keys as K
 from radopt.campaign import load_campaign
 from radopt.errors import InputError
-from radopt.estimation.control_filter import ControlFilterConfig
-from radopt.mpc.scenario import load_scenario, settings_tables
-from radopt.mpc.settings import NmpcSettings, PdSettings, TorqueSettings
+from radopt.mpc.scenario import load_scenario, settings_of, settings_tables
+from radopt.mpc.settings import NmpcSettings
 from radopt.problems import resolve_problem
 from radopt.settings import setting
 
@@ -150,43 +149,53 @@ def test_settings_built_in_code_check_themselves(bad, needle):
     assert needle in str(e.value)
 
 
+def _another_value(key, old):
+    """A valid value of a key other than old (in the key's unit)."""
+    if key.kind == "boolean":
+        return not old
+    if key.kind == "choice":
+        return next(o for o in key.options if o != old)
+    if key.kind == "integer":
+        return int(key.lo) + 1 if old != int(key.lo) + 1 else int(key.lo) + 2
+    if key.kind == "vector":
+        return [key.hi / 2] * (key.n or 2)
+    half = old * 0.5
+    return (
+        half
+        if old and half >= (key.lo or 0.0) and not (key.lo_open and half <= key.lo)
+        else (key.lo + key.hi) / 2
+    )
+
+
 def test_every_file_setting_reaches_its_field():
-    """Each declared key of [nmpc], [pd], [torque], [control_filter], set to another valid
-    value, changes exactly its field of the scenario's settings (none is accepted and
-    dropped)."""
+    """Each declared key of every settings table of a scenario ([sensors.*], [estimator],
+    [nmpc], [pd], [torque], [control_filter]), set to another valid value, changes exactly
+    its field of the scenario's settings (none is accepted and dropped)."""
     base = load_scenario(HOLD, duration_s=10.0)
     for table in settings_tables():
-        own = getattr(base, table.TABLE)
+        own = settings_of(base, table)
         for f, d in table.declared():
-            if d.toml is None:
+            if d.toml is None or d.key.kind == "custom":  # custom kinds: their own tests
                 continue
-            k = d.key
-            if k.kind == "boolean":
-                new = not getattr(own, f.name)
-            elif k.kind == "integer":
-                new = int(k.lo) + 1 if getattr(own, f.name) != int(k.lo) + 1 else int(k.lo) + 2
-            else:
-                old = own.toml_value(d.toml)
-                new = old * 0.5 if old * 0.5 >= (k.lo or 0.0) and old else (k.lo + k.hi) / 2
             name = f"{table.TABLE}.{d.toml}"
-            expect = {f.name}
+            new = _another_value(d.key, own.toml_value(d.toml))
             if name == "nmpc.horizon":  # the horizon in intervals at 1 s: 3 intervals, 3 s
                 new = 3
             elif name.endswith(".dt_s"):  # a whole multiple of problem.dt_s = 1 s
                 new = 2.0  # (hold_srp's horizon = 10 intervals stays 10)
             sc = load_scenario(HOLD, duration_s=10.0, overrides={name: new})
-            got = getattr(sc, table.TABLE)
+            got = settings_of(sc, table)
             assert got.toml_value(d.toml) == pytest.approx(new), name
             changed = {
                 g.name
                 for g in dataclasses.fields(got)
                 if getattr(got, g.name) != getattr(own, g.name)
             }
-            assert changed == expect, (name, changed)
+            assert changed == {f.name}, (name, changed)
 
 
 def test_the_docs_list_every_declared_key():
     text = (ROOT / "docs" / "keys.md").read_text()
-    for table in (NmpcSettings, PdSettings, TorqueSettings, ControlFilterConfig):
+    for table in settings_tables():
         for name in table.keys():
             assert f"| `{name}` |" in text, name

@@ -28,7 +28,6 @@ import numpy as np
 
 from radopt.campaign.draws import draw_run, run_seed
 from radopt.campaign.keys import (
-    _SENSOR_KEYS,
     INITIAL_ERRORS,
     _settings_table,
     base_scenario,
@@ -41,8 +40,7 @@ from radopt.dynamics.quaternion import (
     quat_multiply,
 )
 from radopt.errors import InputError
-from radopt.mpc.scenario import load_scenario
-from radopt.units import ARCSEC_RAD
+from radopt.mpc.scenario import load_scenario, settings_of
 
 
 def scenario_for_run(spec: CampaignSpec, run_id: int, draws: dict[str, Any] | None = None):
@@ -68,16 +66,6 @@ def scenario_for_run(spec: CampaignSpec, run_id: int, draws: dict[str, Any] | No
     if x0 is not sc.x0:
         sc = dataclasses.replace(sc, x0=x0)
     return sc
-
-
-def _sensor_value(sc, key: str) -> Any:
-    _, sub, name = key.split(".")
-    cfg = getattr(sc.sensors, sub)
-    if name == "sigma_arcsec":  # the fine guidance sensor's one sigma
-        return cfg.sigma_rad / ARCSEC_RAD
-    if name.endswith("_arcsec"):
-        return getattr(cfg, name[: -len("_arcsec")] + "_rad") / ARCSEC_RAD
-    return getattr(cfg, name)
 
 
 def applied_value(spec: CampaignSpec, sc, key: str) -> Any:
@@ -109,12 +97,9 @@ def applied_value(spec: CampaignSpec, sc, key: str) -> Any:
         return sc.noise_attitude_arcsec
     if key == "sensors.rate_noise_radps":
         return sc.noise_rate_radps
-    if key in _SENSOR_KEYS:
-        v = _sensor_value(sc, key)
-        return list(v) if isinstance(v, tuple) else float(v)
     table = _settings_table(key)
     if table is not None:  # a declared setting: its value in the key's unit
-        return getattr(sc, table.TABLE).toml_value(key.split(".", 1)[1])
+        return settings_of(sc, table).toml_value(key[len(table.TABLE) + 1 :])
     raise KeyError(key)
 
 

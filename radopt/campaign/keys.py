@@ -1,9 +1,10 @@
 """The keys a campaign may disperse, and the checks that a dispersion acts in its scenario.
 
 A leaf of the campaign package: spec (reading a campaign file), draws and apply use it, and
-it imports none of them. The world's keys are listed here (DISPERSIBLE); the controllers'
-and the control filter's come from their settings declarations (radopt.settings), so a
-setting declared there is dispersible with no edit here.
+it imports none of them. The world's keys read by the scenario loader are listed here
+(DISPERSIBLE); the sensors', the controllers' and the control filter's come from their
+settings declarations (radopt.settings), so a setting declared there is dispersible with no
+edit here.
 """
 
 from __future__ import annotations
@@ -20,24 +21,6 @@ if TYPE_CHECKING:
 
 INITIAL_ERRORS = ("initial.attitude_error_deg", "initial.rate_error_radps")
 
-_SENSOR_KEYS = {
-    "sensors.star_tracker.rate_hz": None,
-    "sensors.star_tracker.sigma_cross_arcsec": None,
-    "sensors.star_tracker.sigma_roll_arcsec": None,
-    "sensors.star_tracker.latency_s": None,
-    "sensors.gyro.rate_hz": None,
-    "sensors.gyro.arw_rad_per_sqrt_s": None,
-    "sensors.gyro.rrw_rad_per_s_sqrt_s": None,
-    "sensors.gyro.bias_initial_radps": 3,
-    "sensors.gyro.scale_factor_error": 3,
-    "sensors.gyro.quantisation_radps": None,
-    "sensors.thermistors.rate_hz": None,
-    "sensors.thermistors.sigma_K": None,
-    "sensors.thermistors.quantisation_K": None,
-    "sensors.fine_guidance.sigma_arcsec": None,
-    "sensors.fine_guidance.rate_hz": None,
-    "sensors.fine_guidance.latency_s": None,
-}
 _TRUTH_SENSOR_KEYS = {"sensors.attitude_noise_arcsec": None, "sensors.rate_noise_radps": None}
 
 DISPERSIBLE: dict[str, int | None | str] = {
@@ -56,7 +39,6 @@ DISPERSIBLE: dict[str, int | None | str] = {
     "initial.attitude_error_deg": None,
     "initial.rate_error_radps": None,
     "failures": "list",
-    **_SENSOR_KEYS,
     **_TRUTH_SENSOR_KEYS,
 }
 """Dispersible keys of the world the design flies in: None a number, n a vector of n, "list"
@@ -73,9 +55,10 @@ def dispersible_keys() -> dict[str, int | None | str]:
 
 
 def _settings_table(key: str):
-    """The settings table (radopt.settings.Settings subclass) that holds key, or None."""
-    prefix = key.split(".", 1)[0]
-    return next((t for t in settings_tables() if t.TABLE == prefix), None)
+    """The settings table (radopt.settings.Settings subclass) that holds key, or None (the
+    longest TABLE that prefixes the key: "sensors.gyro" before "sensors")."""
+    found = [t for t in settings_tables() if key.startswith(t.TABLE + ".")]
+    return max(found, key=lambda t: len(t.TABLE), default=None)
 
 
 def key_components(key: str) -> int | None:
@@ -130,7 +113,7 @@ def check_dispersions(spec: CampaignSpec) -> None:
                 f"{where}: {d.key!r} does nothing here: the scenario flies on the truth "
                 f"(estimator type 'truth'), which has no control filter"
             )
-        if d.key in _SENSOR_KEYS and truth:
+        if table is not None and table.TABLE.startswith("sensors.") and truth:
             raise InputError(
                 f"{where}: {d.key!r} does nothing here: the scenario flies on the truth "
                 f"(estimator type 'truth'); disperse sensors.attitude_noise_arcsec / "

@@ -22,11 +22,13 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 import numpy as np
 
 from radopt.config import TomlReader
 from radopt.errors import InputError
+from radopt.settings import Settings, read_3, setting, unit_vector
 from radopt.units import ARCSEC_RAD
 
 RATE_MAX_HZ = 1000.0
@@ -44,51 +46,58 @@ def _check(cond: bool, what: str, value) -> None:
         raise InputError(f"{what}, got {value!r}")
 
 
-def _check_rate(name: str, rate_hz: float) -> None:
-    _check(
-        np.isfinite(rate_hz) and 0 < rate_hz <= RATE_MAX_HZ,
-        f"{name} must be > 0 and <= {RATE_MAX_HZ:g} Hz",
-        rate_hz,
-    )
-
-
-def _check_sigma(name: str, value: float) -> None:
-    _check(np.isfinite(value) and value >= 0, f"{name} must be finite and >= 0", value)
-
-
-def _unit_boresight(name: str, value) -> tuple[float, float, float]:
-    """A unit 3-vector (norm within 1e-3), normalised; InputError naming `name` otherwise."""
-    b = np.asarray(value, dtype=float)
-    _check(
-        b.shape == (3,) and bool(np.all(np.isfinite(b))) and abs(np.linalg.norm(b) - 1) < 1e-3,
-        f"{name} must be a unit vector of 3 numbers",
-        value,
-    )
-    x, y, z = (float(v) for v in b / np.linalg.norm(b))
-    return (x, y, z)
-
-
-def _check_latency(name: str, value: float) -> None:
-    _check(
-        np.isfinite(value) and 0 <= value <= LATENCY_MAX_S,
-        f"{name} must be >= 0 and <= {LATENCY_MAX_S:g} s",
-        value,
-    )
-
-
 def _check_outages(name: str, outages: tuple[tuple[float, float], ...]) -> None:
     prev_end = -np.inf
     for i, w in enumerate(outages):
-        _check(len(w) == 2, f"{name}[{i}] must be [t_start, t_end]", w)
+        _check(len(w) == 2, f"{name}[{i}]: expected [t_start, t_end]", w)
         t0, t1 = w
-        _check(np.isfinite(t0) and np.isfinite(t1), f"{name}[{i}] must be finite", w)
-        _check(t1 > t0, f"{name}[{i}] must have t_end > t_start", w)
-        _check(t0 >= prev_end, f"{name}[{i}] must start after the previous window ends", w)
+        _check(
+            np.isfinite(t0) and np.isfinite(t1),
+            f"{name}[{i}]: expected [t_start, t_end] (two finite numbers)",
+            w,
+        )
+        _check(t1 > t0, f"{name}[{i}]: t_end must be > t_start", w)
+        _check(t0 >= prev_end, f"{name}[{i}]: windows must be ordered and not overlap", w)
         prev_end = t1
 
 
+def _read_outages(r: TomlReader, key: str) -> tuple[tuple[float, float], ...]:
+    """[[t_start, t_end], ...] from the table (each pair two numbers; the order and overlap
+    are checked by StarTrackerConfig)."""
+    raw = r.data.get(key, [])
+    if not isinstance(raw, list):
+        raise r.fail(key, f"expected an array of [t_start, t_end] pairs, got {raw!r}")
+    out = []
+    for i, w in enumerate(raw):
+        ok = (
+            isinstance(w, list)
+            and len(w) == 2
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in w)
+        )
+        if not ok or not all(np.isfinite(float(v)) for v in w):
+            raise r.fail(
+                f"{key}[{i}]", f"expected [t_start, t_end] (two finite numbers), got {w!r}"
+            )
+        out.append((float(w[0]), float(w[1])))
+    return tuple(out)
+
+
+def _read_vector_or_scalar(r: TomlReader, key: str) -> Any:
+    """A key of 3 numbers that also takes one number for all three (kept as given: the
+    class broadcasts and range-checks it)."""
+    v = r.data[key]
+    if isinstance(v, int | float) and not isinstance(v, bool):
+        return r.number(key)
+    return tuple(float(x) for x in r.vector(key, 3))
+
+
+_RATE = {"lo": 0.0, "hi": RATE_MAX_HZ, "lo_open": True}
+_LATENCY = {"lo": 0.0, "hi": LATENCY_MAX_S}
+_DEG = math.pi / 180.0
+
+
 @dataclass(frozen=True)
-class StarTrackerConfig:
+class StarTrackerConfig(Settings):
     """Star tracker: attitude quaternion with cross- and about-boresight noise, s/rad/Hz.
 
     The measured attitude is q_m = q(t_exp) (x) exp(n), n a body-frame small rotation with
@@ -97,29 +106,79 @@ class StarTrackerConfig:
     inside an outage window [t_start, t_end] (closed).
     """
 
-    rate_hz: float = 5.0
-    sigma_cross_rad: float = 6.0 * ARCSEC_RAD
-    sigma_roll_rad: float = 40.0 * ARCSEC_RAD
-    boresight_B: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    latency_s: float = 0.0
-    outages_s: tuple[tuple[float, float], ...] = ()
-    max_rate_cross_radps: float = 0.0  # 0: no limit
-    max_rate_roll_radps: float = 0.0  # 0: no limit
-    sun_exclusion_rad: float = 0.0  # 0: none
+    TABLE: ClassVar[str] = "sensors.star_tracker"
 
-    def __post_init__(self) -> None:
-        for name in ("max_rate_cross_radps", "max_rate_roll_radps", "sun_exclusion_rad"):
-            _check_sigma(f"star_tracker.{name}", getattr(self, name))
-        _check_rate("star_tracker.rate_hz", self.rate_hz)
-        _check_sigma("star_tracker.sigma_cross_rad", self.sigma_cross_rad)
-        _check_sigma("star_tracker.sigma_roll_rad", self.sigma_roll_rad)
-        object.__setattr__(
-            self, "boresight_B", _unit_boresight("star_tracker.boresight_B", self.boresight_B)
-        )
-        _check_latency("star_tracker.latency_s", self.latency_s)
+    rate_hz: float = setting(5.0, "attitude solutions per second", "Hz", **_RATE)
+    sigma_cross_rad: float = setting(
+        6.0 * ARCSEC_RAD,
+        "1-sigma noise across the boresight, per axis",
+        "arcsec",
+        lo=0.0,
+        hi=36000.0,
+        toml="sigma_cross_arcsec",
+        to_si=ARCSEC_RAD,
+    )
+    sigma_roll_rad: float = setting(
+        40.0 * ARCSEC_RAD,
+        "1-sigma noise about the boresight",
+        "arcsec",
+        lo=0.0,
+        hi=36000.0,
+        toml="sigma_roll_arcsec",
+        to_si=ARCSEC_RAD,
+    )
+    boresight_B: tuple[float, float, float] = setting(
+        (0.0, 0.0, 1.0),
+        "boresight, body frame: 3 numbers, a unit vector within 1e-3 (normalised)",
+        "1",
+        kind="custom",
+        reader=read_3,
+        doc_default="[0, 0, 1]",
+    )
+    latency_s: float = setting(0.0, "time from exposure to the solution's arrival", "s", **_LATENCY)
+    outages_s: tuple[tuple[float, float], ...] = setting(
+        (),
+        "windows [t_start, t_end] without solutions (ordered, not overlapping)",
+        "s",
+        kind="custom",
+        reader=_read_outages,
+        doc_default="none",
+    )
+    max_rate_cross_radps: float = setting(
+        0.0,
+        "no solution when the rate across the boresight is above this (0: no limit)",
+        "deg/s",
+        lo=0.0,
+        hi=360.0,
+        toml="max_rate_cross_dps",
+        to_si=_DEG,
+    )
+    max_rate_roll_radps: float = setting(
+        0.0,
+        "no solution when the rate about the boresight is above this (0: no limit)",
+        "deg/s",
+        lo=0.0,
+        hi=360.0,
+        toml="max_rate_roll_dps",
+        to_si=_DEG,
+    )
+    sun_exclusion_rad: float = setting(
+        0.0,
+        "no solution when the Sun is within this angle of the boresight (0: none)",
+        "deg",
+        lo=0.0,
+        hi=90.0,
+        toml="sun_exclusion_deg",
+        to_si=_DEG,
+    )
+
+    def normalise(self) -> None:
         outages = tuple((float(a), float(b)) for a, b in self.outages_s)
-        _check_outages("star_tracker.outages_s", outages)
         object.__setattr__(self, "outages_s", outages)
+
+    def check(self) -> None:
+        unit_vector(self, "boresight_B")
+        _check_outages(self.name_of("outages_s"), self.outages_s)
 
     @property
     def period_s(self) -> float:
@@ -157,7 +216,7 @@ class StarTrackerConfig:
 
 
 @dataclass(frozen=True)
-class FineGuidanceConfig:
+class FineGuidanceConfig(Settings):
     """Fine guidance sensor: the payload's own two-axis line of sight, SI.
 
     Measures the attitude across its boresight b (body axes) with 1-sigma sigma_rad per axis,
@@ -166,25 +225,43 @@ class FineGuidanceConfig:
     direction). enabled False: no such sensor.
     """
 
-    enabled: bool = False
-    rate_hz: float = 20.0
-    sigma_rad: float = 1.0 * ARCSEC_RAD
-    boresight_B: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    latency_s: float = 0.05
-    fov_half_angle_rad: float = math.radians(4.5)
+    TABLE: ClassVar[str] = "sensors.fine_guidance"
 
-    def __post_init__(self) -> None:
-        _check_rate("fine_guidance.rate_hz", self.rate_hz)
-        _check_sigma("fine_guidance.sigma_rad", self.sigma_rad)
-        object.__setattr__(
-            self, "boresight_B", _unit_boresight("fine_guidance.boresight_B", self.boresight_B)
-        )
-        _check_latency("fine_guidance.latency_s", self.latency_s)
-        _check(
-            np.isfinite(self.fov_half_angle_rad) and 0 < self.fov_half_angle_rad <= np.pi / 2,
-            "fine_guidance.fov_half_angle must be in (0, 90] deg",
-            self.fov_half_angle_rad,
-        )
+    enabled: bool = setting(False, "fly the payload's fine guidance sensor")
+    rate_hz: float = setting(20.0, "line-of-sight measurements per second", "Hz", **_RATE)
+    sigma_rad: float = setting(
+        1.0 * ARCSEC_RAD,
+        "1-sigma noise per axis across its boresight",
+        "arcsec",
+        lo=0.0,
+        hi=3600.0,
+        toml="sigma_arcsec",
+        to_si=ARCSEC_RAD,
+    )
+    boresight_B: tuple[float, float, float] = setting(
+        (0.0, 0.0, 1.0),
+        "its boresight, body frame: 3 numbers, a unit vector within 1e-3 (normalised)",
+        "1",
+        kind="custom",
+        reader=read_3,
+        doc_default="[0, 0, 1]",
+    )
+    latency_s: float = setting(
+        0.05, "time from exposure to the measurement's arrival", "s", **_LATENCY
+    )
+    fov_half_angle_rad: float = setting(
+        math.radians(4.5),
+        "half-angle of its field of view (lost when the target leaves it)",
+        "deg",
+        lo=0.0,
+        hi=90.0,
+        lo_open=True,
+        toml="fov_half_angle_deg",
+        to_si=_DEG,
+    )
+
+    def check(self) -> None:
+        unit_vector(self, "boresight_B")
 
     @property
     def period_s(self) -> float:
@@ -206,7 +283,7 @@ class FineGuidanceConfig:
 
 
 @dataclass(frozen=True)
-class GyroConfig:
+class GyroConfig(Settings):
     """Rate gyro (Farrenkopf model): ARW sigma_v, bias random walk sigma_u, SI units.
 
     arw_rad_per_sqrt_s is sigma_v (rad/s^(1/2)), rrw_rad_per_s_sqrt_s is sigma_u
@@ -214,23 +291,35 @@ class GyroConfig:
     rate being (1 + s) w; quantisation_radps rounds the output to that step (0 = off).
     """
 
-    rate_hz: float = 10.0
-    arw_rad_per_sqrt_s: float = 4.4e-5
-    rrw_rad_per_s_sqrt_s: float = 1.0e-8
-    bias_initial_radps: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    scale_factor_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    quantisation_radps: float = 0.0
+    TABLE: ClassVar[str] = "sensors.gyro"
 
-    def __post_init__(self) -> None:
-        _check_rate("gyro.rate_hz", self.rate_hz)
-        _check_sigma("gyro.arw_rad_per_sqrt_s", self.arw_rad_per_sqrt_s)
-        _check_sigma("gyro.rrw_rad_per_s_sqrt_s", self.rrw_rad_per_s_sqrt_s)
-        _check_sigma("gyro.quantisation_radps", self.quantisation_radps)
+    rate_hz: float = setting(10.0, "rate samples per second", "Hz", **_RATE)
+    arw_rad_per_sqrt_s: float = setting(
+        4.4e-5, "angle random walk sigma_v", "rad/s^0.5", lo=0.0, hi=1e-2
+    )
+    rrw_rad_per_s_sqrt_s: float = setting(
+        1.0e-8, "rate random walk (bias instability) sigma_u", "rad/s^1.5", lo=0.0, hi=1e-3
+    )
+    bias_initial_radps: tuple[float, float, float] = setting(
+        (0.0, 0.0, 0.0), "bias at turn-on, per axis", "rad/s", lo=-0.1, hi=0.1
+    )
+    scale_factor_error: tuple[float, float, float] = setting(
+        (0.0, 0.0, 0.0),
+        "scale-factor error per axis, a fraction (one number: all three)",
+        "1",
+        lo=-0.1,
+        hi=0.1,
+        reader=_read_vector_or_scalar,
+    )
+    quantisation_radps: float = setting(0.0, "output step (0: off)", "rad/s", lo=0.0, hi=1e-2)
+
+    def normalise(self) -> None:
         for name in ("bias_initial_radps", "scale_factor_error"):
             raw = getattr(self, name)
-            v = np.broadcast_to(np.asarray(raw, dtype=float), (3,))
-            _check(np.all(np.isfinite(v)), f"gyro.{name} must be finite", raw)
-            object.__setattr__(self, name, tuple(float(a) for a in v))
+            if np.ndim(raw) == 0 and isinstance(raw, int | float | np.floating):
+                object.__setattr__(self, name, (float(raw),) * 3)
+            elif isinstance(raw, list | np.ndarray):
+                object.__setattr__(self, name, tuple(float(v) for v in raw))
 
     @property
     def period_s(self) -> float:
@@ -239,17 +328,14 @@ class GyroConfig:
 
 
 @dataclass(frozen=True)
-class ThermistorConfig:
+class ThermistorConfig(Settings):
     """One thermistor on every vane: white noise sigma_K, optional quantisation step, K/Hz."""
 
-    rate_hz: float = 1.0
-    sigma_K: float = 0.005
-    quantisation_K: float = 0.0
+    TABLE: ClassVar[str] = "sensors.thermistors"
 
-    def __post_init__(self) -> None:
-        _check_rate("thermistors.rate_hz", self.rate_hz)
-        _check_sigma("thermistors.sigma_K", self.sigma_K)
-        _check_sigma("thermistors.quantisation_K", self.quantisation_K)
+    rate_hz: float = setting(1.0, "readings per second", "Hz", **_RATE)
+    sigma_K: float = setting(0.005, "1-sigma white noise of a reading", "K", lo=0.0, hi=10.0)
+    quantisation_K: float = setting(0.0, "reading step (0: off)", "K", lo=0.0, hi=1.0)
 
     @property
     def period_s(self) -> float:
@@ -273,8 +359,8 @@ class SensorConfig:
 
 
 @dataclass(frozen=True)
-class EstimatorConfig:
-    """Estimator choice and filter tuning, SI.
+class EstimatorConfig(Settings):
+    """Estimator choice and filter tuning, SI ([estimator]; the design, not dispersible).
 
     type: ``"mekf"`` (MEKF on star tracker + gyro, EKF on the vane temperatures) or
     ``"truth"`` (the controller sees the true state). Initial 1-sigma of the attitude error
@@ -282,236 +368,64 @@ class EstimatorConfig:
     filter's process noise is a random walk of spectral density q_T (K/s^(1/2)) per vane.
     """
 
-    type: str = "mekf"
-    initial_attitude_sigma_rad: float = 60.0 * ARCSEC_RAD
-    initial_bias_sigma_radps: float = 1.0e-5
-    initial_temperature_sigma_K: float = 0.05
-    thermal_process_noise_K_per_sqrt_s: float = 1.0e-3
+    TABLE: ClassVar[str] = "estimator"
+    DISPERSIBLE: ClassVar[bool] = False
+
+    type: str = setting(
+        "mekf",
+        "mekf: the filters on the sensors; truth: the controller sees the true state",
+        options=ESTIMATOR_TYPES,
+    )
+    initial_attitude_sigma_rad: float = setting(
+        60.0 * ARCSEC_RAD,
+        "initial 1-sigma attitude error, per axis",
+        "arcsec",
+        lo=0.0,
+        hi=648000.0,
+        lo_open=True,
+        toml="initial_attitude_sigma_arcsec",
+        to_si=ARCSEC_RAD,
+    )
+    initial_bias_sigma_radps: float = setting(
+        1.0e-5, "initial 1-sigma gyro bias, per axis", "rad/s", lo=0.0, hi=1.0, lo_open=True
+    )
+    initial_temperature_sigma_K: float = setting(
+        0.05, "initial 1-sigma vane temperature", "K", lo=0.0, hi=100.0, lo_open=True
+    )
+    thermal_process_noise_K_per_sqrt_s: float = setting(
+        1.0e-3, "thermal filter's random walk q_T per vane", "K/s^0.5", lo=0.0, hi=1.0
+    )
     # unmodelled torque / inertia driving the rate filter (radopt.estimation.rate_filter);
     # 0 passes the bias-corrected gyro rate through
-    rate_process_noise_radps_per_sqrt_s: float = 1.0e-6
-
-    def __post_init__(self) -> None:
-        _check(
-            self.type in ESTIMATOR_TYPES,
-            f"estimator.type must be one of {ESTIMATOR_TYPES}",
-            self.type,
-        )
-        for name in (
-            "initial_attitude_sigma_rad",
-            "initial_bias_sigma_radps",
-            "initial_temperature_sigma_K",
-        ):
-            v = getattr(self, name)
-            _check(np.isfinite(v) and v > 0, f"estimator.{name} must be > 0", v)
-        _check_sigma(
-            "estimator.thermal_process_noise_K_per_sqrt_s", self.thermal_process_noise_K_per_sqrt_s
-        )
-        _check_sigma(
-            "estimator.rate_process_noise_radps_per_sqrt_s",
-            self.rate_process_noise_radps_per_sqrt_s,
-        )
+    rate_process_noise_radps_per_sqrt_s: float = setting(
+        1.0e-6, "rate filter's unmodelled acceleration", "rad/s^1.5", lo=0.0, hi=1.0
+    )
 
 
 # -- TOML ----------------------------------------------------------------------------------------
-_ST_KEYS = {
-    "rate_hz",
-    "sigma_cross_arcsec",
-    "sigma_roll_arcsec",
-    "boresight_B",
-    "latency_s",
-    "outages_s",
-    "max_rate_cross_dps",
-    "max_rate_roll_dps",
-    "sun_exclusion_deg",
-}
-_FGS_KEYS = {
-    "enabled",
-    "rate_hz",
-    "sigma_arcsec",
-    "boresight_B",
-    "latency_s",
-    "fov_half_angle_deg",
-}
-_GYRO_KEYS = {
-    "rate_hz",
-    "arw_rad_per_sqrt_s",
-    "rrw_rad_per_s_sqrt_s",
-    "bias_initial_radps",
-    "scale_factor_error",
-    "quantisation_radps",
-}
-_THERM_KEYS = {"rate_hz", "sigma_K", "quantisation_K"}
-_EST_KEYS = {
-    "type",
-    "initial_attitude_sigma_arcsec",
-    "initial_bias_sigma_radps",
-    "initial_temperature_sigma_K",
-    "thermal_process_noise_K_per_sqrt_s",
-    "rate_process_noise_radps_per_sqrt_s",
-}
-SENSOR_SUBTABLES = ("star_tracker", "gyro", "thermistors", "fine_guidance")
+SENSOR_TABLES = (StarTrackerConfig, GyroConfig, ThermistorConfig, FineGuidanceConfig)
+"""The [sensors.*] sub-tables, each declared as a Settings class (TABLE "sensors.<name>")."""
+SENSOR_SUBTABLES = tuple(t.TABLE.split(".", 1)[1] for t in SENSOR_TABLES)
 """Sub-tables of [sensors] read by read_sensor_config."""
-
-
-def _outages(r: TomlReader, key: str) -> tuple[tuple[float, float], ...]:
-    raw = r.data.get(key, [])
-    if not isinstance(raw, list):
-        raise r.fail(key, f"expected an array of [t_start, t_end] pairs, got {raw!r}")
-    out = []
-    prev_end = -np.inf
-    for i, w in enumerate(raw):
-        ok = (
-            isinstance(w, list)
-            and len(w) == 2
-            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in w)
-        )
-        if not ok or not all(np.isfinite(float(v)) for v in w):
-            raise r.fail(
-                f"{key}[{i}]", f"expected [t_start, t_end] (two finite numbers), got {w!r}"
-            )
-        t0, t1 = float(w[0]), float(w[1])
-        if not t1 > t0:
-            raise r.fail(f"{key}[{i}]", f"t_end must be > t_start, got {w!r}")
-        if t0 < prev_end:
-            raise r.fail(
-                f"{key}[{i}]",
-                f"windows must be ordered and not overlap, got {w!r} after end {prev_end:g}",
-            )
-        prev_end = t1
-        out.append((t0, t1))
-    return tuple(out)
-
-
-def _vector_or_scalar(r: TomlReader, key: str, default: float, bound: float) -> tuple:
-    if key in r.data and isinstance(r.data[key], int | float) and not isinstance(r.data[key], bool):
-        v = np.full(3, r.number(key, lo=-bound, hi=bound))
-    else:
-        v = r.vector(key, 3, np.full(3, default))
-    if np.any(np.abs(v) > bound):
-        raise r.fail(key, f"each component must be within +-{bound:g}, got {v.tolist()}")
-    return tuple(float(a) for a in v)
-
-
-def _read_boresight(r: TomlReader, default) -> np.ndarray:
-    """The table's boresight_B: 3 numbers of norm 1 within 1e-3 (error naming the key)."""
-    b = r.vector("boresight_B", 3, default)
-    if abs(np.linalg.norm(b) - 1.0) > 1e-3:
-        raise r.fail(
-            "boresight_B", f"must be a unit vector (|b| = 1 within 1e-3), got {b.tolist()}"
-        )
-    return b
-
-
-def read_star_tracker_config(r: TomlReader) -> StarTrackerConfig:
-    """StarTrackerConfig from a [sensors.star_tracker] table (arcsec keys -> rad)."""
-    r.unknown_keys(_ST_KEYS)
-    d = StarTrackerConfig()
-    b = _read_boresight(r, d.boresight_B)
-    return StarTrackerConfig(
-        rate_hz=r.number("rate_hz", d.rate_hz, positive=True, hi=RATE_MAX_HZ),
-        sigma_cross_rad=r.number("sigma_cross_arcsec", 6.0, lo=0.0, hi=36000.0) * ARCSEC_RAD,
-        sigma_roll_rad=r.number("sigma_roll_arcsec", 40.0, lo=0.0, hi=36000.0) * ARCSEC_RAD,
-        boresight_B=tuple(float(v) for v in b),
-        latency_s=r.number("latency_s", d.latency_s, lo=0.0, hi=LATENCY_MAX_S),
-        outages_s=_outages(r, "outages_s"),
-        max_rate_cross_radps=math.radians(r.number("max_rate_cross_dps", 0.0, lo=0.0, hi=360.0)),
-        max_rate_roll_radps=math.radians(r.number("max_rate_roll_dps", 0.0, lo=0.0, hi=360.0)),
-        sun_exclusion_rad=math.radians(r.number("sun_exclusion_deg", 0.0, lo=0.0, hi=90.0)),
-    )
-
-
-def read_fine_guidance_config(r: TomlReader) -> FineGuidanceConfig:
-    """FineGuidanceConfig from a [sensors.fine_guidance] table (arcsec, deg -> rad)."""
-    r.unknown_keys(_FGS_KEYS)
-    d = FineGuidanceConfig()
-    b = _read_boresight(r, d.boresight_B)
-    return FineGuidanceConfig(
-        enabled=r.boolean("enabled", d.enabled),
-        rate_hz=r.number("rate_hz", d.rate_hz, positive=True, hi=RATE_MAX_HZ),
-        sigma_rad=r.number("sigma_arcsec", 1.0, lo=0.0, hi=3600.0) * ARCSEC_RAD,
-        boresight_B=tuple(float(v) for v in b),
-        latency_s=r.number("latency_s", d.latency_s, lo=0.0, hi=LATENCY_MAX_S),
-        fov_half_angle_rad=np.radians(r.number("fov_half_angle_deg", 4.5, positive=True, hi=90.0)),
-    )
-
-
-def read_gyro_config(r: TomlReader) -> GyroConfig:
-    """GyroConfig from a [sensors.gyro] table."""
-    r.unknown_keys(_GYRO_KEYS)
-    d = GyroConfig()
-    bias = r.vector("bias_initial_radps", 3, d.bias_initial_radps)
-    if np.any(np.abs(bias) > 0.1):
-        raise r.fail(
-            "bias_initial_radps", f"each component must be within +-0.1 rad/s, got {bias.tolist()}"
-        )
-    return GyroConfig(
-        rate_hz=r.number("rate_hz", d.rate_hz, positive=True, hi=RATE_MAX_HZ),
-        arw_rad_per_sqrt_s=r.number("arw_rad_per_sqrt_s", d.arw_rad_per_sqrt_s, lo=0.0, hi=1e-2),
-        rrw_rad_per_s_sqrt_s=r.number(
-            "rrw_rad_per_s_sqrt_s", d.rrw_rad_per_s_sqrt_s, lo=0.0, hi=1e-3
-        ),
-        bias_initial_radps=tuple(float(v) for v in bias),
-        scale_factor_error=_vector_or_scalar(r, "scale_factor_error", 0.0, 0.1),
-        quantisation_radps=r.number("quantisation_radps", d.quantisation_radps, lo=0.0, hi=1e-2),
-    )
-
-
-def read_thermistor_config(r: TomlReader) -> ThermistorConfig:
-    """ThermistorConfig from a [sensors.thermistors] table."""
-    r.unknown_keys(_THERM_KEYS)
-    d = ThermistorConfig()
-    return ThermistorConfig(
-        rate_hz=r.number("rate_hz", d.rate_hz, positive=True, hi=RATE_MAX_HZ),
-        sigma_K=r.number("sigma_K", d.sigma_K, lo=0.0, hi=10.0),
-        quantisation_K=r.number("quantisation_K", d.quantisation_K, lo=0.0, hi=1.0),
-    )
 
 
 def read_sensor_config(root: TomlReader, allowed_extra_keys: Iterable[str] = ()) -> SensorConfig:
     """SensorConfig from the [sensors] table of `root` (defaults where a table or key is missing).
 
-    [sensors] may hold only the sub-tables star_tracker, gyro, thermistors plus
+    [sensors] may hold only the sub-tables star_tracker, gyro, thermistors, fine_guidance plus
     `allowed_extra_keys` (for keys another reader owns, e.g. the runner's legacy
     ``attitude_noise_arcsec``); anything else raises InputError naming file and key.
     """
     s = root.sub("sensors", required=False)
     s.unknown_keys(set(SENSOR_SUBTABLES) | set(allowed_extra_keys))
     return SensorConfig(
-        star_tracker=read_star_tracker_config(s.sub("star_tracker", required=False)),
-        gyro=read_gyro_config(s.sub("gyro", required=False)),
-        thermistors=read_thermistor_config(s.sub("thermistors", required=False)),
-        fine_guidance=read_fine_guidance_config(s.sub("fine_guidance", required=False)),
+        **{
+            name: table.read(s.sub(name, required=False))
+            for name, table in zip(SENSOR_SUBTABLES, SENSOR_TABLES, strict=True)
+        }
     )
 
 
 def read_estimator_config(root: TomlReader) -> EstimatorConfig:
     """EstimatorConfig from the [estimator] table of `root` (defaults if it is missing)."""
-    r = root.sub("estimator", required=False)
-    r.unknown_keys(_EST_KEYS)
-    d = EstimatorConfig()
-    return EstimatorConfig(
-        type=r.choice("type", ESTIMATOR_TYPES, d.type),
-        initial_attitude_sigma_rad=r.number(
-            "initial_attitude_sigma_arcsec", 60.0, positive=True, hi=648000.0
-        )
-        * ARCSEC_RAD,
-        initial_bias_sigma_radps=r.number(
-            "initial_bias_sigma_radps", d.initial_bias_sigma_radps, positive=True, hi=1.0
-        ),
-        initial_temperature_sigma_K=r.number(
-            "initial_temperature_sigma_K", d.initial_temperature_sigma_K, positive=True, hi=100.0
-        ),
-        thermal_process_noise_K_per_sqrt_s=r.number(
-            "thermal_process_noise_K_per_sqrt_s",
-            d.thermal_process_noise_K_per_sqrt_s,
-            lo=0.0,
-            hi=1.0,
-        ),
-        rate_process_noise_radps_per_sqrt_s=r.number(
-            "rate_process_noise_radps_per_sqrt_s",
-            d.rate_process_noise_radps_per_sqrt_s,
-            lo=0.0,
-            hi=1.0,
-        ),
-    )
+    return EstimatorConfig.read(root.sub("estimator", required=False))

@@ -15,6 +15,7 @@ from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
 from radopt.errors import InputError
 from radopt.estimation.config import (
     ESTIMATOR_TYPES,
+    SENSOR_TABLES,
     EstimatorConfig,
     SensorConfig,
     read_estimator_config,
@@ -126,36 +127,36 @@ KEYS: dict[str, Key] = {
         24,
         0,
     ),
-    # [pointing] (radopt.pointing, docs/pointing.md)
-    "pointing.boresight_B": Key(
-        "vector",
-        "line-of-sight axis, body frame (unit within 1e-3; normalised)",
-        "1",
-        -1.0,
-        1.0,
-        doc_default="the fine guidance sensor's boresight_B if enabled, else the star tracker's",
-        n=3,
-    ),
-    "pointing.level": Key(
-        "number", "confidence level of every index (0.9973: 3 sigma)", "1", 0.5, 0.999999, 0.9973
-    ),
-    "pointing.windows_s": Key(
-        "vector", "window lengths of MPE, RPE, MKE, RKE", "s", 1e-3, 1e5, [1.0, 10.0, 60.0]
-    ),
-    "pointing.pde_window_s": Key("number", "window length of the PDE", "s", 1e-3, 1e5, 10.0),
-    "pointing.pde_separation_s": Key(
-        "number", "time between the starts of the PDE's two windows", "s", 1e-3, 1e6, 60.0
-    ),
 }
 """Keys of a closed-loop scenario file read here beyond radopt.scenario.KEYS, the [sensors.*] /
 [estimator] tables of radopt.estimation.config and the settings tables (settings_tables)."""
 
 
 def settings_tables() -> tuple[type[Settings], ...]:
-    """The scenario's tables declared as `radopt.settings.Settings` ([nmpc], [pd], [torque],
-    [control_filter]); each is the MpcScenario field of its TABLE name. Looked up when called,
-    so a subclass put in their place is read, documented and dispersible alike."""
-    return (NmpcSettings, PdSettings, TorqueSettings, ControlFilterConfig)
+    """The scenario's tables declared as `radopt.settings.Settings`: [sensors.*],
+    [estimator], [nmpc], [pd], [torque], [control_filter], [pointing] (settings_of finds each in an
+    MpcScenario by its TABLE name). Looked up when called, so a subclass put in their place
+    is read, documented and dispersible alike."""
+    return (
+        *SENSOR_TABLES,
+        EstimatorConfig,
+        NmpcSettings,
+        PdSettings,
+        TorqueSettings,
+        ControlFilterConfig,
+        PointingSettings,
+    )
+
+
+def settings_of(sc: MpcScenario, table: type[Settings]) -> Settings:
+    """The scenario's settings object of a table: the MpcScenario attribute path of its TABLE
+    ("sensors.gyro" -> sc.sensors.gyro)."""
+    obj: object = sc
+    for part in table.TABLE.split("."):
+        obj = getattr(obj, part)
+    if not isinstance(obj, table):
+        raise TypeError(f"{table.TABLE}: the scenario holds a {type(obj).__name__}")
+    return obj
 
 
 def scenario_keys() -> dict[str, Key]:
@@ -497,20 +498,9 @@ def _pointing(root, sensors: SensorConfig) -> PointingSettings:
     """[pointing]: how pointing is scored (boresight default: the fine guidance sensor's if
     there is one, else the star tracker's)."""
     t = root.sub("pointing", required=False)
-    t.unknown_keys({"boresight_B", "level", "windows_s", "pde_window_s", "pde_separation_s"})
     fgs = sensors.fine_guidance
     own = fgs.boresight_B if fgs.enabled else sensors.star_tracker.boresight_B
-    b = t.key(KEYS, "pointing.boresight_B", list(own))
-    if abs(np.linalg.norm(b) - 1.0) > 1e-3:
-        raise t.fail("boresight_B", f"must be a unit vector (norm within 1e-3), got {b.tolist()}")
-    bx, by, bz = (float(v) for v in b / np.linalg.norm(b))
-    return PointingSettings(
-        boresight_B=(bx, by, bz),
-        level=t.key(KEYS, "pointing.level"),
-        windows_s=tuple(float(w) for w in t.key(KEYS, "pointing.windows_s")),
-        pde_window_s=t.key(KEYS, "pointing.pde_window_s"),
-        pde_separation_s=t.key(KEYS, "pointing.pde_separation_s"),
-    )
+    return PointingSettings.read(t, **({} if t.has("boresight_B") else {"boresight_B": own}))
 
 
 def _control_filter(root, estimator: str = "mekf") -> ControlFilterConfig:

@@ -27,11 +27,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from radopt.pointing.errors import AxisErrors
+from radopt.settings import Settings, read_3, setting, unit_vector
 from radopt.units import ARCSEC_RAD
 
 INTERPRETATIONS = ("temporal", "ensemble", "mixed")
@@ -47,7 +49,7 @@ def _key(w: float) -> str:
 
 
 @dataclass(frozen=True)
-class PointingSettings:
+class PointingSettings(Settings):
     """How pointing is scored (the scenario's [pointing] table), SI.
 
     boresight_B: the line-of-sight axis in body axes (None: the star tracker's boresight);
@@ -57,30 +59,36 @@ class PointingSettings:
     of the two windows compared.
     """
 
-    boresight_B: tuple[float, float, float] | None = None
-    level: float = 0.9973
-    windows_s: tuple[float, ...] = field(default=(1.0, 10.0, 60.0))
-    pde_window_s: float = 10.0
-    pde_separation_s: float = 60.0
+    TABLE: ClassVar[str] = "pointing"
+    DISPERSIBLE: ClassVar[bool] = False  # how runs are scored, not the world they fly in
 
-    def __post_init__(self) -> None:
-        if not (isinstance(self.level, (int, float)) and 0.0 < self.level < 1.0):
-            raise ValueError(f"pointing.level must be in (0, 1), got {self.level!r}")
-        ws = tuple(float(w) for w in self.windows_s)
-        if not ws or not all(math.isfinite(w) and w > 0 for w in ws):
-            raise ValueError(f"pointing.windows_s must be positive seconds, got {self.windows_s!r}")
-        object.__setattr__(self, "windows_s", ws)
-        for name in ("pde_window_s", "pde_separation_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"pointing.{name} must be > 0 s, got {v!r}")
-        if self.boresight_B is not None:
-            b = np.asarray(self.boresight_B, dtype=float)
-            if b.shape != (3,) or not np.all(np.isfinite(b)) or abs(np.linalg.norm(b) - 1) > 1e-3:
-                raise ValueError(
-                    f"pointing.boresight_B must be a unit 3-vector, got {self.boresight_B!r}"
-                )
-            object.__setattr__(self, "boresight_B", tuple((b / np.linalg.norm(b)).tolist()))
+    boresight_B: tuple[float, float, float] | None = setting(
+        None,
+        "line-of-sight axis, body frame: 3 numbers, a unit vector within 1e-3 (normalised)",
+        "1",
+        kind="custom",
+        reader=read_3,
+        optional=True,
+        doc_default="the fine guidance sensor's boresight_B if enabled, else the star tracker's",
+    )
+    level: float = setting(
+        0.9973, "confidence level of every index (0.9973: 3 sigma)", "1", lo=0.5, hi=0.999999
+    )
+    windows_s: tuple[float, ...] = setting(
+        (1.0, 10.0, 60.0), "window lengths of MPE, RPE, MKE, RKE", "s", lo=1e-3, hi=1e5, n=0
+    )
+    pde_window_s: float = setting(10.0, "window length of the PDE", "s", lo=1e-3, hi=1e5)
+    pde_separation_s: float = setting(
+        60.0, "time between the starts of the PDE's two windows", "s", lo=1e-3, hi=1e6
+    )
+
+    def normalise(self) -> None:
+        if isinstance(self.windows_s, list | np.ndarray):
+            object.__setattr__(self, "windows_s", tuple(float(w) for w in self.windows_s))
+
+    def check(self) -> None:
+        unit_vector(self, "boresight_B")
+        object.__setattr__(self, "windows_s", tuple(float(w) for w in self.windows_s))
 
 
 def quantile(values, level: float) -> float | None:
