@@ -113,6 +113,29 @@ def _symbolic(value: Any) -> bool:
     return type(value).__module__.split(".")[0] == "casadi"
 
 
+def is_number(value: Any) -> bool:
+    """A real number (Python or NumPy, not a bool, not a CasADi symbol)."""
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+        value, bool | np.bool_
+    )
+
+
+def _in_key_unit(value: float, to_si: float) -> Any:
+    """An SI value in the key's unit, as a file would have written it: the value itself for
+    factor 1, else the shortest decimal that gives the value back when multiplied by the
+    factor (7 arcsec reads back as 7.0, not 6.999999999999999)."""
+    if to_si == 1.0:
+        return value
+    v = float(value) / to_si
+    if not math.isfinite(v):
+        return v
+    for digits in range(1, 18):
+        x = float(f"{v:.{digits}g}")
+        if x * to_si == float(value):
+            return x
+    return v
+
+
 def why_not(key: Key, value: Any, to_si: float = 1.0) -> tuple[str, Any] | None:
     """(reason, the value in the key's unit) if value is not a valid SI value of key, else
     None. The reasons are TomlReader's, so a setting built in code fails as a file does."""
@@ -128,7 +151,7 @@ def why_not(key: Key, value: Any, to_si: float = 1.0) -> tuple[str, Any] | None:
             return (f"must be one of {', '.join(key.options)}", value)
         return None
     if kind == "integer":
-        if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        if not isinstance(value, int) or isinstance(value, bool):
             return ("expected a whole number", value)
         if key.lo is not None and value < key.lo:
             return (f"must be >= {int(key.lo)}", value)
@@ -136,29 +159,45 @@ def why_not(key: Key, value: Any, to_si: float = 1.0) -> tuple[str, Any] | None:
             return (f"must be <= {int(key.hi)}", value)
         return None
     if kind == "number":
-        if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
+        if not is_number(value):
             return ("expected a number", value)
-        shown = float(value) / to_si
+        shown = _in_key_unit(value, to_si)
         if not math.isfinite(shown):
             return ("must be finite", shown)
-        why = key.check(shown)
+        why = key.check(float(shown))
         return (why + _unit(key), shown) if why else None
     if kind == "vector":
-        try:
-            arr = np.asarray(value, dtype=float) / to_si
-        except (TypeError, ValueError):
-            return (f"expected {key.n} numbers", value)
-        shown = arr.tolist()
-        if arr.ndim != 1 or (key.n and arr.size != key.n) or not 1 <= arr.size <= 100:
+        if not isinstance(value, tuple) or not all(map(is_number, value)):
+            return (f"expected {key.n or 'a list of 1 to 100'} numbers", value)
+        shown = [_in_key_unit(v, to_si) for v in value]
+        if (key.n and len(value) != key.n) or not 1 <= len(value) <= 100:
             return (f"expected {key.n or 'a list of 1 to 100'} numbers", shown)
-        if not np.all(np.isfinite(arr)):
+        if not all(math.isfinite(v) for v in shown):
             return ("must be finite", shown)
-        for v in arr:
+        for v in shown:
             why = key.check(float(v))
             if why:
                 return (f"each component {why}{_unit(key)}", shown)
         return None
     raise TypeError(f"kind {kind!r} is not a setting's kind")
+
+
+def _normalised(key: Key, value: Any) -> Any:
+    """A value in its declared form: an integral float or NumPy integer for an integer, a
+    NumPy bool for a boolean, a list or array for a vector (a tuple of floats); anything
+    else as given (the check then names it)."""
+    kind = key.kind
+    if kind == "integer" and is_number(value) and float(value) == int(value):
+        return int(value)
+    if kind == "boolean" and isinstance(value, np.bool_):
+        return bool(value)
+    if kind == "number" and isinstance(value, np.integer | np.floating):
+        return float(value)
+    if kind == "vector" and isinstance(value, list | tuple | np.ndarray):
+        arr = list(np.ravel(np.asarray(value, dtype=object))) if np.ndim(value) else [value]
+        if all(map(is_number, arr)):
+            return tuple(float(v) for v in arr)
+    return value
 
 
 class Settings:
@@ -185,6 +224,8 @@ class Settings:
                 continue
             if _symbolic(value) or (isinstance(value, tuple) and any(map(_symbolic, value))):
                 continue
+            value = _normalised(d.key, value)
+            object.__setattr__(self, f.name, value)
             bad = why_not(d.key, value, d.to_si)
             if bad:
                 raise InputError(f"{self.name_of(f.name)}: {bad[0]}, got {bad[1]!r}")
@@ -290,8 +331,8 @@ class Settings:
             if d.toml == key:
                 v = getattr(self, f.name)
                 if d.key.kind == "vector":
-                    return [float(x) / d.to_si for x in v]
-                return float(v) / d.to_si if d.key.kind == "number" else v
+                    return [_in_key_unit(x, d.to_si) for x in v]
+                return _in_key_unit(v, d.to_si) if d.key.kind == "number" else v
         raise KeyError(f"{self.TABLE}.{key}")
 
 

@@ -59,7 +59,7 @@ def edited_scenario(tmp_path, old: str, new: str, name="edited.toml"):
 # --- 1 -------------------------------------------------------------------------------------------
 
 
-def test_defect1_sampled_outputs_use_the_disturbance_state():
+def test_sampled_outputs_use_the_disturbance_state():
     """Defect 1: Plant.sample_outputs ignored params_at, so with disturbances on the trajectory
     reported ~6e-13 N m of disturbance torque where ~1.85e-9 N m acted."""
     from radopt.dynamics.open_loop import load_open_loop, run_open_loop
@@ -84,7 +84,7 @@ def test_defect1_sampled_outputs_use_the_disturbance_state():
 # --- 2 -------------------------------------------------------------------------------------------
 
 
-def test_defect2_elastic_final_time_slack_can_bind(tmp_path):
+def test_elastic_final_time_slack_can_bind(tmp_path):
     """Defect 2: the elastic copy kept the hard bound on the time variable, so its final-time
     slack could never bind and an infeasible request was never blamed on the time."""
     from radopt.ocp import solve_ocp
@@ -102,7 +102,7 @@ def test_defect2_elastic_final_time_slack_can_bind(tmp_path):
 # --- 3 -------------------------------------------------------------------------------------------
 
 
-def test_defect3_nmpc_dt_is_accepted_and_used(tmp_path):
+def test_nmpc_dt_is_accepted_and_used(tmp_path):
     """Defect 3: `[nmpc] dt_s` was read by the loader but rejected as an unknown key."""
     from radopt.mpc.runner import make_controller
     from radopt.mpc.scenario import load_scenario
@@ -127,7 +127,7 @@ def test_defect3_nmpc_dt_is_accepted_and_used(tmp_path):
 # --- 4 -------------------------------------------------------------------------------------------
 
 
-def test_defect4_min_peak_power_with_ideal_actuator_is_rejected(tmp_path):
+def test_min_peak_power_with_ideal_actuator_is_rejected(tmp_path):
     """Defect 4: objective = "min_peak_power" with the ideal actuator was unbounded (IPOPT
     diverged); it is now rejected with the file and key named."""
     with pytest.raises(InputError, match=r"ideal_slew\.toml: problem\.objective: .*ideal"):
@@ -137,7 +137,7 @@ def test_defect4_min_peak_power_with_ideal_actuator_is_rejected(tmp_path):
 # --- 5 -------------------------------------------------------------------------------------------
 
 
-def test_defect5_unknown_spacecraft_keys_are_errors(tmp_path):
+def test_unknown_spacecraft_keys_are_errors(tmp_path):
     """Defect 5: unknown keys in spacecraft files were silently ignored (`emisivity = 0.9`,
     `power_max_w = 0.01` loaded without error)."""
     from radopt.spacecraft.loader import spacecraft_from_dict
@@ -185,7 +185,7 @@ def test_defect5_unknown_spacecraft_keys_are_errors(tmp_path):
 
 @pytest.mark.parametrize("value", ["0.4", "-5", "0", "nan", "inf"])
 @pytest.mark.parametrize("cmd", ["mpc", "compare-controllers"])
-def test_defect6_duration_is_validated(value, cmd, capsys, tmp_path):
+def test_duration_is_validated(value, cmd, capsys, tmp_path):
     """Defect 6a: `--duration` was not validated (0.4 gave a matplotlib message, -5 a NumPy
     one); it must be finite and at least one control interval, else a one-line error (exit 2)."""
     rc = main([cmd, str(HOLD), f"--duration={value}", "--out", str(tmp_path), "--json"])
@@ -194,7 +194,7 @@ def test_defect6_duration_is_validated(value, cmd, capsys, tmp_path):
     assert err.count("\n") == 1 and "--duration" in err and value in err, err
 
 
-def test_defect6_zero_phase_axis_names_file_and_key(tmp_path):
+def test_zero_phase_axis_names_file_and_key(tmp_path):
     """Defect 6b: a zero `axis` in [[phases]] gave a NaN warning and an error without file or
     key."""
     from radopt.mpc.scenario import load_scenario
@@ -204,7 +204,7 @@ def test_defect6_zero_phase_axis_names_file_and_key(tmp_path):
         load_scenario(f)
 
 
-def test_defect6_disturbances_defaults_work():
+def test_disturbances_defaults_work():
     """Defect 6c: `Disturbances()` with its defaults could not be used (sun_I and
     torque_const_Nm defaulted to None); the defaults now equal the problem-file defaults."""
     from radopt.dynamics.params import ModelParams
@@ -236,7 +236,7 @@ angle_deg = 10.0
 """
 
 
-def test_defect7_one_current_limit_default(tmp_path):
+def test_one_current_limit_default(tmp_path):
     """Defect 7a: the same TED current limit had two defaults (0.2 A in the MPC, 2.8 A in the
     OCP); both now come from the spacecraft ([limits] current_max_A, else the TED rating)."""
     from radopt.mpc.inner_loop import InnerLoop
@@ -263,7 +263,7 @@ def test_defect7_one_current_limit_default(tmp_path):
     assert sc3.current_max_A == ocp.limits.current_max_A == mpc.nmpc.current_max_A == 0.3
 
 
-def test_defect7_model_params_need_an_inertia():
+def test_model_params_need_an_inertia():
     """Defect 7b: `ModelParams()` silently carried the 3U CubeSat's inertia."""
     from radopt.dynamics.params import ModelParams
 
@@ -274,7 +274,7 @@ def test_defect7_model_params_need_an_inertia():
     assert ModelParams.size() == len(p.to_vector())
 
 
-def test_defect7_ocp_threads_is_an_option(tmp_path, monkeypatch):
+def test_ocp_threads_is_an_option(tmp_path, monkeypatch):
     """Defect 7c: the OCP mapped its intervals over exactly 2 threads, whatever the machine."""
     import radopt.ocp.transcription as tr
 
@@ -303,7 +303,7 @@ def test_defect7_ocp_threads_is_an_option(tmp_path, monkeypatch):
         ideal_slew(tmp_path, grid="threads = 0.5")
 
 
-def test_defect7_thermal_lag_comes_from_the_spacecraft():
+def test_thermal_lag_comes_from_the_spacecraft():
     """Defect 7d: a 120 s thermal lag was hard-coded into the OCP's time guess."""
     from radopt.ocp import load_ocp
     from radopt.ocp.transcription import time_guess_s
@@ -326,7 +326,7 @@ def test_defect7_thermal_lag_comes_from_the_spacecraft():
 # --- 8 -------------------------------------------------------------------------------------------
 
 
-def test_defect8_one_status_vocabulary_and_native_mappings():
+def test_one_status_vocabulary_and_native_mappings():
     """Defect 8a: allocation (Status), MPC (StepStatus) and OCP (strings) had three status
     vocabularies, and OSQP's "solved inaccurate" and cvxpy's "optimal_inaccurate" were taken
     as solved."""
@@ -373,7 +373,7 @@ def test_defect8_one_status_vocabulary_and_native_mappings():
     assert usable == {S.OPTIMAL, S.INACCURATE, S.SATURATED}
 
 
-def test_defect8_osqp_solved_inaccurate_is_reported_inaccurate():
+def test_osqp_solved_inaccurate_is_reported_inaccurate():
     """Defect 8b: an OSQP allocation that ended "solved inaccurate" was reported OPTIMAL."""
     from radopt.allocation import make_allocator, problem_from_spacecraft
     from radopt.status import SolveStatus
@@ -403,7 +403,7 @@ def test_defect8_osqp_solved_inaccurate_is_reported_inaccurate():
     assert all(st is not SolveStatus.OPTIMAL for r, st in seen if r != "solved")
 
 
-def test_defect8_allocator_exception_keeps_its_message(monkeypatch):
+def test_allocator_exception_keeps_its_message(monkeypatch):
     """Defect 8c: an allocator exception was swallowed; the result now carries its message."""
     from radopt.allocation import make_allocator, problem_from_spacecraft
     from radopt.status import SolveStatus
@@ -422,7 +422,7 @@ def test_defect8_allocator_exception_keeps_its_message(monkeypatch):
     assert ok.solve([1e-6, 0.0, 0.0]).message == ""
 
 
-def test_defect8_ocp_result_has_typed_fields(tmp_path):
+def test_ocp_result_has_typed_fields(tmp_path):
     """Defect 8d: OcpResult held the re-simulation as a dict with private entries
     (`_trajectory`) and its status as a free string; the summary keys stay as they were."""
     from radopt.dynamics.plant import Trajectory

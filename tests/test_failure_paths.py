@@ -163,7 +163,7 @@ def test_geometry_json_of_a_rank_deficient_spacecraft(tmp_path, capsys):
 
 
 def test_emit_json_safety_net_replaces_nonfinite_and_writes_whole(capsys):
-    from radopt.cli import _emit_json
+    from radopt.cli import emit_json as _emit_json
 
     _emit_json({"a": float("inf"), "b": [1.0, float("nan")], "c": {"d": -float("inf")}})
     d = json.loads(capsys.readouterr().out)

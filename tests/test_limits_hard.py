@@ -202,5 +202,15 @@ def test_nmpc_dT_bound_allows_for_what_the_thermistors_miss():
     _, _, g, _, ubg = stage_terms(m, s, phi, ca.DM(x), v, v, pv, q, ca.DM.zeros(3), 1.0)
     assert float(g[0][0]) == pytest.approx(dT0 / (2.0 - 0.028284271), rel=1e-9)
     assert float(g[0][0]) > ubg[0]  # 1.98 K breaks the tightened bound (0.995 x 1.9717 K)
-    with pytest.raises(ValueError, match="dT_uncertainty_K"):
+    with pytest.raises(ValueError, match="sensors.thermistors.sigma_K"):
         FullNMPC(m, sc.controller_params, dataclasses.replace(s, dT_uncertainty_K=1.0))
+    # thermistors too poor for the NMPC: the scenario still loads and flies the PD
+    from radopt.mpc.runner import make_controller
+
+    noisy = load_scenario(
+        resolve_problem("hold_srp"), overrides={"sensors.thermistors.sigma_K": 0.5}
+    )
+    assert noisy.nmpc.dT_uncertainty_K == pytest.approx(4 * np.sqrt(2) * 0.5)
+    assert make_controller(noisy, "pd").name == "pd"
+    with pytest.raises(ValueError, match="limits.dT_max_K = 2 K less"):
+        make_controller(noisy, "full")

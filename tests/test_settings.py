@@ -8,6 +8,7 @@ import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import radopt.mpc.scenario as mpc_scenario
@@ -19,6 +20,7 @@ from radopt.mpc.scenario import load_scenario, settings_of, settings_tables
 from radopt.mpc.settings import NmpcSettings
 from radopt.problems import resolve_problem
 from radopt.settings import setting
+from radopt.units import ARCSEC_RAD
 
 ROOT = Path(__file__).resolve().parents[1]
 HOLD = resolve_problem("hold_srp")
@@ -140,7 +142,8 @@ def test_nmpc_horizon_zero_in_code_is_the_files_error():
         ({"w_rate": float("nan")}, "nmpc.w_rate: must be finite, got nan"),
         ({"knudsen": (1.0, 0.5)}, "NmpcSettings.knudsen: need low < high"),
         ({"dT_max_K": -1.0}, "NmpcSettings.dT_max_K: must be > 0 K, got -1.0"),
-        ({"dT_max_K": 2.0, "dT_uncertainty_K": 1.5}, "dT_uncertainty_K: must be < dT_max_K / 2"),
+        ({"knudsen": (10, 1)}, "NmpcSettings.knudsen: need low < high"),  # ints too
+        ({"knudsen": ()}, "NmpcSettings.knudsen: expected 2 numbers"),
     ],
 )
 def test_settings_built_in_code_check_themselves(bad, needle):
@@ -165,6 +168,24 @@ def _another_value(key, old):
         if old and half >= (key.lo or 0.0) and not (key.lo_open and half <= key.lo)
         else (key.lo + key.hi) / 2
     )
+
+
+def test_numpy_and_list_values_are_taken_in_their_declared_form():
+    s = NmpcSettings(horizon=np.int64(5), substeps=2.0, w_rate=np.float32(0.5), knudsen=[1e-3, 5])
+    assert type(s.horizon) is int and s.horizon == 5 and type(s.substeps) is int
+    assert type(s.w_rate) is float and s.knudsen == (1e-3, 5.0)
+    assert hash(s) == hash(NmpcSettings(horizon=5, substeps=2, w_rate=0.5, knudsen=(1e-3, 5.0)))
+    with pytest.raises(InputError, match=r"nmpc.substeps: expected a whole number, got 2.5"):
+        NmpcSettings(substeps=2.5)
+
+
+def test_a_value_with_a_unit_factor_reads_back_as_written():
+    # 7 arcsec in, 7 arcsec back (not 6.999999999999999): the campaign table's read-back
+    sc = load_scenario(HOLD, duration_s=10.0, overrides={"nmpc.theta_scale_arcsec": 7.0})
+    assert sc.nmpc.toml_value("theta_scale_arcsec") == 7.0
+    with pytest.raises(InputError) as e:
+        NmpcSettings(theta_scale_rad=-7.0 * ARCSEC_RAD)
+    assert str(e.value) == "nmpc.theta_scale_arcsec: must be > 0 arcsec, got -7.0"
 
 
 def test_every_file_setting_reaches_its_field():

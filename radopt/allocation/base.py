@@ -159,13 +159,6 @@ class Allocator(ABC):
             return self._solve_tau(tau, lo, hi)
         return vu, b, Status.OPTIMAL, 0
 
-    def solve_batch(self, taus_Nm) -> list[AllocationResult]:
-        """Allocate many torques (k, 3), each from scratch except for warm starts."""
-        taus = np.asarray(taus_Nm, dtype=float)
-        if taus.ndim != 2 or taus.shape[1] != 3:
-            raise InputError(f"taus_Nm must have shape (k, 3), got {taus.shape}")
-        return [self.solve(t) for t in taus]
-
     def _result(self, tau, v, b, lo, hi, status, iters, dt_us) -> AllocationResult:
         sp = self.sp
         u = v * sp.scale_K if self._all_free else sp.u_from_v(v)  # = sp.u_from_v(v)

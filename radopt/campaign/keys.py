@@ -113,6 +113,11 @@ def check_dispersions(spec: CampaignSpec) -> None:
                 f"{where}: {d.key!r} does nothing here: the scenario flies on the truth "
                 f"(estimator type 'truth'), which has no control filter"
             )
+        if table is not None and table.TABLE == "control_filter" and not sc.control_filter.enabled:
+            raise InputError(
+                f"{where}: {d.key!r} does nothing here: the scenario's control filter is off "
+                "(control_filter.enabled = false)"
+            )
         if table is not None and table.TABLE.startswith("sensors.") and truth:
             raise InputError(
                 f"{where}: {d.key!r} does nothing here: the scenario flies on the truth "

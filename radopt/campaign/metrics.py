@@ -1,6 +1,6 @@
 """Per-run metrics of a campaign (one table column each) and their statistics.
 
-Each metric is read from a closed-loop run's summary (radopt.mpc.runner.summarize_run and the
+Each metric is read from a closed-loop run's summary (radopt.mpc.run_metrics.summarize_run and the
 "estimation" report). Timing columns (TIMING) differ between identical runs; every other
 column is bit-for-bit reproducible from the seed.
 """

@@ -9,7 +9,8 @@ from radopt.campaign import load_campaign, replay, run_campaign
 from radopt.campaign.budget import INDICES as B_INDICES
 from radopt.campaign.budget import SOURCES, error_budget, index_name
 from radopt.cli.args import int_list
-from radopt.cli.output import emit_json, fmt, print_campaign
+from radopt.cli.output import emit_json, fmt
+from radopt.cli.tables import print_campaign
 from radopt.errors import InputError
 from radopt.outdir import locked_out_dir
 from radopt.problems import resolve_problem

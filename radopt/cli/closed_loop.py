@@ -1,4 +1,8 @@
-"""`radopt mpc`, `compare-controllers`, `summarize`, `bench mpc`: the closed loop."""
+"""`radopt mpc`, `compare-controllers`, `summarize`, `bench mpc`: the closed loop.
+
+The loaders are called through their module (`scenario.load_scenario`), so the library
+function in place when the command runs is the one that runs.
+"""
 
 from __future__ import annotations
 
@@ -6,21 +10,14 @@ import argparse
 import math
 from pathlib import Path
 
-from radopt.cli.output import (
-    emit_json,
-    failures_text,
-    fmt,
-    interrupted,
-    print_limits,
-    print_pointing,
-    print_step_and_limits,
-)
+from radopt.cli.output import emit_json, fmt, interrupted
+from radopt.cli.tables import failures_text, print_limits, print_pointing, print_step_and_limits
 from radopt.errors import InputError, PlantError, RadoptError
+from radopt.mpc import scenario
 from radopt.mpc.bench import bench_mpc, plot_horizon_sweep
 from radopt.mpc.registry import COMPARED_CONTROLLERS, CONTROLLERS
 from radopt.mpc.run_log import summarize_log
 from radopt.mpc.runner import run_closed_loop
-from radopt.mpc.scenario import load_scenario
 from radopt.outdir import locked_out_dir
 from radopt.problems import resolve_problem
 
@@ -30,7 +27,7 @@ def cmd_mpc(args: argparse.Namespace) -> int:
         raise InputError(
             f"--controller must be one of {', '.join(CONTROLLERS)}, got {args.controller!r}"
         )
-    sc = load_scenario(
+    sc = scenario.load_scenario(
         resolve_problem(args.file, kind="scenario"),
         duration_s=args.duration,
         duration_name="--duration",
@@ -97,7 +94,7 @@ def cmd_compare_controllers(args: argparse.Namespace) -> int:
                 f"--controllers: expected comma-separated names from {', '.join(CONTROLLERS)}, "
                 f"got {args.controllers!r}"
             )
-    sc = load_scenario(
+    sc = scenario.load_scenario(
         resolve_problem(args.file, kind="scenario"),
         duration_s=args.duration,
         duration_name="--duration",
@@ -166,7 +163,7 @@ def cmd_compare_controllers(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_mpc(args: argparse.Namespace) -> int:
-    sc = load_scenario(resolve_problem(args.file or "hold_srp", kind="scenario"))
+    sc = scenario.load_scenario(resolve_problem(args.file or "hold_srp", kind="scenario"))
     horizons = tuple(int(h) for h in args.horizons.split(",")) if args.horizons else ()
     d = bench_mpc(
         sc,

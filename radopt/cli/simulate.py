@@ -6,17 +6,19 @@ import argparse
 import sys
 
 from radopt.cli.output import emit_json, fmt
-from radopt.dynamics.open_loop import load_open_loop, run_open_loop
+from radopt.dynamics import open_loop
 from radopt.errors import PlantError
 from radopt.outdir import locked_out_dir
 from radopt.problems import resolve_problem
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    prob = load_open_loop(resolve_problem(args.file, kind="open-loop"))
+    prob = open_loop.load_open_loop(resolve_problem(args.file, kind="open-loop"))
     out = args.out or f"results/{prob.name}"
     with locked_out_dir(out):
-        summary, _ = run_open_loop(prob, out, progress=not args.json and sys.stderr.isatty())
+        summary, _ = open_loop.run_open_loop(
+            prob, out, progress=not args.json and sys.stderr.isatty()
+        )
     summary["out_dir"] = str(out)
     failed = summary.get("status") == "plant_failed"
     if args.json:

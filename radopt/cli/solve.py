@@ -7,10 +7,11 @@ import math
 import sys
 from pathlib import Path
 
-from radopt.cli.output import add_to_summary, emit_json, interrupted, print_limits
+import radopt.ocp as ocp
+from radopt.cli.output import add_to_summary, emit_json, interrupted
+from radopt.cli.tables import print_limits
 from radopt.errors import InputError
 from radopt.jsonio import write_json
-from radopt.ocp import load_ocp, solve_ocp, write_outputs
 from radopt.ocp.feasibility import time_budget_note, time_lower_bound
 from radopt.ocp.progress import ProgressLine
 from radopt.ocp.solve import compare_eigenaxis, summary_extras
@@ -39,7 +40,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if limit is not None and not (math.isfinite(limit) and limit > 0):
         raise InputError(f"--time-limit must be a finite number of seconds > 0, got {limit!r}")
     src = resolve_problem(args.file, kind="ocp")
-    prob = load_ocp(src)
+    prob = ocp.load_ocp(src)
     extras = summary_extras(prob)  # summary.json "limits" and "provenance"
     if limit is not None:
         prob = dataclasses.replace(prob, time_limit_s=float(limit))
@@ -58,7 +59,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
                 print(f"  pre-check: {note}", flush=True)
         bar = _solve_progress_line(args)  # IPOPT's iterations on stderr (None: quiet)
         try:
-            res = solve_ocp(prob, log_file=out / "ipopt.log", progress=bar)
+            res = ocp.solve_ocp(prob, log_file=out / "ipopt.log", progress=bar)
             if res.status.usable and prob.compare_eigenaxis and prob.maneuver == "slew":
                 res = compare_eigenaxis(
                     prob, res, log_file=out / "ipopt_eigenaxis.log", progress=bar
@@ -73,7 +74,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             raise
         if bar is not None:
             bar.close()
-        write_outputs(prob, res, out)
+        ocp.write_outputs(prob, res, out)
         add_to_summary(out / "summary.json", extras)
     d = res.to_dict()
     d.update(extras)

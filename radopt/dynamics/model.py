@@ -202,10 +202,6 @@ class AttitudeModel:
         T = self.sc.sink_temperature_K if T_K is None else T_K
         return self.layout.pack(q, w_radps, T, T)
 
-    def state_index(self) -> dict[str, slice]:
-        """Slices of the state vector by name (see radopt.dynamics.layout)."""
-        return self.layout.slices()
-
     def evaluate_outputs(self, x, u, p) -> dict[str, np.ndarray]:
         """Outputs at one point as NumPy arrays."""
         vals = self.outputs(x, u, p)

@@ -143,6 +143,7 @@ class FullNMPC(Controller):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         settings = settings.for_spacecraft(model.sc)
+        settings.check_dT_allowance()
         self.model, self.params, self.s, self.mode = model, params, settings, mode
         self.name = {"rti": "full-dense", "ipopt": "full-ipopt", "sqp-rti": "full-sqp-rti"}[mode]
         self.H, self.nu = settings.horizon, model.nu

@@ -105,7 +105,7 @@ def summarize_log(path: str | Path) -> dict:
     except (TypeError, ValueError):
         lo, hi = 0.0, np.inf
     win = (t >= lo) & (t <= hi) & np.isfinite(p)
-    # steady state: the last half of the hold window (radopt.mpc.runner.steady_window_s)
+    # steady state: the last half of the hold window (radopt.mpc.run_metrics.steady_window_s)
     end = hi if np.isfinite(hi) else (float(t.max()) if t.size else lo)
     s_lo = lo + 0.5 * (end - lo)
     steady = win & (t >= s_lo)

@@ -12,7 +12,7 @@ from typing import Any, ClassVar
 
 from radopt.config import Key
 from radopt.errors import InputError
-from radopt.settings import Settings, setting
+from radopt.settings import Settings, is_number, setting
 from radopt.units import ARCSEC_RAD
 
 DEFAULT_MODEL_DT_S = 1.0
@@ -71,6 +71,7 @@ class NmpcSettings(Settings):
         lo=1e-3,
         hi=100.0,
         doc_default=_MODEL_DT_DOC,
+        dispersible=False,  # a whole multiple of problem.dt_s: not a continuous draw
     )
     substeps: int = setting(1, "RK4 steps per model interval", "", lo=1, hi=20, ceiling=True)
     # the attitude and rate errors that cost one unit: match them to what the sensing
@@ -115,10 +116,11 @@ class NmpcSettings(Settings):
     )
     observer_beta: float = setting(
         0.05,
-        "gain of the residual-torque observer",
-        "1/s",
+        "gain of the residual-torque observer, a fraction per second (1 - (1 - beta)^dt "
+        "per sample)",
+        "1",
         lo=0.0,
-        hi=100.0,
+        hi=1.0,
         lo_open=True,
     )
     current_scale_A: float = setting(
@@ -171,13 +173,20 @@ class NmpcSettings(Settings):
 
     def check(self) -> None:
         lo, hi = self.knudsen
-        if isinstance(lo, float) and isinstance(hi, float) and not lo < hi:
+        if is_number(lo) and is_number(hi) and not lo < hi:
             raise InputError(f"NmpcSettings.knudsen: need low < high, got {[lo, hi]}")
+
+    def check_dT_allowance(self) -> None:
+        """The dT bound tightened by what the thermistors miss must leave room to act: an
+        InputError naming the keys that set it, for the controllers that use it (a loaded
+        scenario flies the torque-level controllers whatever its thermistors)."""
         dT, unc = self.dT_max_K, self.dT_uncertainty_K
-        if isinstance(dT, float) and isinstance(unc, float) and not unc < 0.5 * dT:
+        if is_number(dT) and is_number(unc) and not unc < 0.5 * dT:
             raise InputError(
-                f"NmpcSettings.dT_uncertainty_K: must be < dT_max_K / 2 = {0.5 * dT:g} K, "
-                f"got {unc!r}"
+                f"the NMPC's dT bound, limits.dT_max_K = {dT:g} K less the thermistors' "
+                f"allowance 4 sqrt(2) sensors.thermistors.sigma_K + quantisation_K = "
+                f"{unc:.4g} K, leaves under half the limit: use better thermistors or a "
+                "torque-level controller"
             )
 
     def for_spacecraft(self, sc: Any) -> NmpcSettings:
@@ -215,6 +224,7 @@ class TorqueSettings(Settings):
         hi=100.0,
         doc_default=_MODEL_DT_DOC,
         toml="dt_s",
+        dispersible=False,  # a whole multiple of problem.dt_s: not a continuous draw
     )
     lag_s: float = setting(1.5, "modelled response of the inner dT loop", "s", lo=1e-3, hi=1000.0)
     w_tau: float = setting(1e3, "torque-rate weight", "1", lo=0.0, hi=1e12)

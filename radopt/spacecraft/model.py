@@ -78,11 +78,6 @@ class Surface:
     diffuse: float = 0.3
     cp_offset_m: np.ndarray = field(default_factory=lambda: np.array([0.01, 0.0, 0.0]))
 
-    @property
-    def absorbed(self) -> float:
-        """Absorbed fraction 1 - specular - diffuse."""
-        return 1.0 - self.specular - self.diffuse
-
 
 @dataclass(frozen=True)
 class Limits:
