@@ -24,22 +24,39 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM, delivered as an interruption (the CLI exits with 143)."""
 
 
+_TAKEN: list[int] = []
+"""SIGTERMs the CLI's handler has taken and not yet seen handled (the process's signal
+state: one list, as there is one handler). Terminated raised inside C code that swallows it
+(SWIG's conversion of a CasADi call, then a fallback catching the error) would otherwise be
+lost, with later SIGTERMs ignored: check_terminated raises it again."""
+
+
 def raise_terminated(signum: int, frame: FrameType | None) -> None:
     """Signal handler for SIGTERM: raise Terminated (later SIGTERMs are ignored meanwhile)."""
     with contextlib.suppress(ValueError):
         signal.signal(signal.SIGTERM, signal.SIG_IGN)  # let the summary be written
+    _TAKEN.append(signum)
     raise Terminated()
+
+
+def check_terminated() -> None:
+    """Raise Terminated if the CLI's handler took a SIGTERM whose exception did not reach
+    its caller (a loop calls this once a step)."""
+    if _TAKEN:
+        raise Terminated()
 
 
 def install_sigterm() -> Any:
     """Make SIGTERM raise Terminated; returns the previous handler (None if not possible)."""
     if threading.current_thread() is not threading.main_thread():
         return None
+    _TAKEN.clear()
     return signal.signal(signal.SIGTERM, raise_terminated)
 
 
 def restore_sigterm(previous: Any) -> None:
-    """Put back the handler install_sigterm replaced."""
+    """Put back the handler install_sigterm replaced (the SIGTERM taken is handled)."""
+    _TAKEN.clear()
     if previous is not None and threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, previous)
 
@@ -105,6 +122,7 @@ __all__ = [
     "EXIT_SIGTERM",
     "InterruptGuard",
     "Terminated",
+    "check_terminated",
     "deferred_signals",
     "install_sigterm",
     "raise_terminated",

@@ -690,3 +690,32 @@ def test_sigterm_that_escapes_the_guard_unwrapped_is_still_sigterm():
         finally:
             g.__exit__(None)
     assert not isinstance(e.value, Terminated)
+
+
+def test_sigterm_swallowed_inside_a_step_still_stops_the_run(tmp_path, monkeypatch, capsys):
+    """A SIGTERM whose Terminated is swallowed inside a controller step (as SWIG's conversion
+    of a CasADi call turns it into an error a fallback then catches) once let the run fly on
+    to the end and exit 0 (seen on a loaded CI machine); the loop now checks each step."""
+    import signal
+
+    from radopt import signals
+    from radopt.mpc import torque_level
+
+    real = torque_level.PDController.step
+    calls = []
+
+    def step(self, *a, **k):
+        calls.append(1)
+        if len(calls) == 3:
+            try:  # the handler's work, as when the signal lands inside C code: SIGTERM
+                signals.raise_terminated(signal.SIGTERM, None)  # now ignored, Terminated...
+            except BaseException:
+                pass  # ...swallowed below the Python layer
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(torque_level.PDController, "step", step)
+    out = tmp_path / "o"
+    code = main(["mpc", str(HOLD), "--controller", "pd", "--duration", "20", "--out", str(out)])
+    assert code == 143
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted" and s["steps"] < 5  # stopped at once, not at 20

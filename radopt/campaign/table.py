@@ -62,10 +62,17 @@ def write_table(path: str | Path, rows: dict[int, dict[str, Any]], cols: list[st
 
 
 def read_rows(path: str | Path) -> dict[int, dict[str, Any]]:
-    """The rows of a campaign table by run id (empty if the file does not exist)."""
+    """The rows of a campaign table by run id (empty if the file does not exist).
+
+    The file is read whole through one open: a running campaign replaces it (write_table), and
+    a reader that opened it twice (metadata, then pages) could mix the old and the new file.
+    """
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     path = Path(path)
-    if not path.is_file():
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
         return {}
-    return {int(r["run_id"]): r for r in pq.read_table(path).to_pylist()}
+    return {int(r["run_id"]): r for r in pq.read_table(pa.BufferReader(data)).to_pylist()}

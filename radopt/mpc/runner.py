@@ -42,7 +42,7 @@ from radopt.mpc.sensing import make_sensing
 from radopt.mpc.supervisor import Command, CommandSupervisor
 from radopt.mpc.torque_level import PDController
 from radopt.provenance import provenance
-from radopt.signals import InterruptGuard, deferred_signals
+from radopt.signals import InterruptGuard, check_terminated, deferred_signals
 from radopt.units import ARCSEC_RAD as ARCSEC
 
 __all__ = [
@@ -275,6 +275,7 @@ def run_closed_loop(
                 done = k + 1
             if bar is not None:
                 bar.update(1)
+            check_terminated()  # a SIGTERM whose exception C code swallowed still stops the run
     except KeyboardInterrupt as exc:  # SIGINT (or SIGTERM via the CLI): keep what was done
         interrupted = exc
     finally:
