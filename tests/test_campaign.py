@@ -670,3 +670,59 @@ def test_a_dispersed_thermistor_noise_rebuilds_the_torque_level_controllers(tmp_
     plain = spec_of(tmp_path, runs=2)  # plant and star-tracker dispersions only: one build
     a, b = (scenario_for_run(plain, i) for i in range(2))
     assert W.controller_fingerprint(plain, a) == W.controller_fingerprint(plain, b)
+
+
+def _campaign_with(tmp_path, disp: str, controller="full", extra="", scenario="hold_srp"):
+    text = (
+        f'[campaign]\nscenario = "{scenario}"\ncontroller = "{controller}"\nruns = 2\n'
+        f"seed = 1\nduration_s = 5.0\n{extra}\n[[dispersions]]\n{disp}\n"
+    )
+    return write_campaign(tmp_path, text)
+
+
+@pytest.mark.parametrize(
+    "disp, extra, needle",
+    [
+        # the truth sensing has neither sensors nor a control filter
+        (
+            'key = "sensors.gyro.arw_rad_per_sqrt_s"\ndist = "uniform"\nlow = 0\nhigh = 1e-4',
+            'estimator = "truth"\n',
+            "flies on the truth",
+        ),
+        (
+            'key = "control_filter.attitude_covariance_inflation"\ndist = "uniform"\nlow = 1\n'
+            "high = 2",
+            'estimator = "truth"\n',
+            "which has no control filter",
+        ),
+    ],
+)
+def test_dispersions_that_do_nothing_in_the_scenario_are_named(tmp_path, disp, extra, needle):
+    with pytest.raises(InputError, match=needle):
+        load_campaign(_campaign_with(tmp_path, disp, extra=extra))
+
+
+def test_a_control_filter_dispersion_with_the_filter_off_is_refused(tmp_path):
+    from radopt.problems import copy_problem
+
+    copy_problem("hold_srp", tmp_path)
+    f = tmp_path / "hold_srp.toml"
+    f.write_text(f.read_text() + "\n[control_filter]\nenabled = false\n")
+    disp = (
+        'key = "control_filter.rate_noise_radps_per_sqrt_s"\ndist = "uniform"\nlow = 0\nhigh = 1e-5'
+    )
+    with pytest.raises(InputError, match=r"control filter is off \(control_filter.enabled"):
+        load_campaign(_campaign_with(tmp_path, disp, scenario=str(f)))
+
+
+def test_pd_and_torque_dispersions_follow_the_controllers_that_read_them(tmp_path):
+    """[pd] is every controller's (the backup): accepted under full; [torque] only under torque,
+    where its draw reaches the run's settings."""
+    pd = 'key = "pd.wn_radps"\ndist = "uniform"\nlow = 0.1\nhigh = 0.2'
+    assert load_campaign(_campaign_with(tmp_path, pd)).dispersions[0].key == "pd.wn_radps"
+    tq = 'key = "torque.w_tau"\ndist = "uniform"\nlow = 100\nhigh = 200'
+    with pytest.raises(InputError, match=r"reads no \[torque\]"):
+        load_campaign(_campaign_with(tmp_path, tq, controller="pd"))
+    spec = load_campaign(_campaign_with(tmp_path, tq, controller="torque"))
+    run = scenario_for_run(spec, 0)
+    assert 100 <= run.torque.w_tau <= 200

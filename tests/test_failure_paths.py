@@ -719,3 +719,19 @@ def test_sigterm_swallowed_inside_a_step_still_stops_the_run(tmp_path, monkeypat
     assert code == 143
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted" and s["steps"] < 5  # stopped at once, not at 20
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--horizons", "abc"], "--horizons: expected whole numbers"),
+        (["--horizons", "0"], "--horizons: each must be in 2 .. 200, got 0"),
+        (["--horizons", "10,-5"], "--horizons: each must be in 2 .. 200, got -5"),
+        (["--plot", "sweep.png"], "--plot draws the horizon sweep: give --horizons too"),
+    ],
+)
+def test_bench_horizons_and_plot_are_checked_before_any_benchmark(argv, needle, capsys):
+    """--horizons 0 once reached CasADi (a traceback), abc a bare ValueError (exit 1), and
+    --plot without a sweep was ignored; each is now a one-line error naming the option."""
+    assert main(["bench", "mpc", "--steps", "2", *argv]) == 2
+    assert needle in capsys.readouterr().err

@@ -464,9 +464,11 @@ def test_a_spin_at_zero_rpm_scores_the_boresight():
     over = {"phases": [{"t_s": 0.0, "type": "spin", "axis": [0.0, 0.0, 1.0], "rate_rpm": 0.0}]}
     sc = radopt.load_scenario(radopt.resolve_problem("hold_srp"), duration_s=5.0, overrides=over)
     s = run_closed_loop(sc, "pd", progress=False).summary
-    assert s["pointing"]["los_axis"] == "spin axis"
+    assert s["pointing"]["los_axis"] == "boresight"  # the axis scored, so labelled
     assert s["pointing"]["los"]["rms_arcsec"] is not None
     assert s["pointing"]["roll"]["rms_arcsec"] is None  # a spin's phase is free
+    # the headline figure scores the same axis (it once divided by |w| = 0: 324 000 arcsec)
+    assert s["pointing_rms_arcsec"] == pytest.approx(s["pointing"]["los"]["rms_arcsec"], rel=1e-6)
 
 
 def test_the_fine_guidance_boresight_is_the_default_line_of_sight():

@@ -220,3 +220,86 @@ def test_the_docs_list_every_declared_key():
     for table in settings_tables():
         for name in table.keys():
             assert f"| `{name}` |" in text, name
+
+
+def _stage(sc, x, wr, wq):
+    """The NMPC stage at x with no step (residuals and bounds at x itself), floats."""
+    import casadi as ca
+
+    from radopt.mpc.nmpc import stage_terms
+
+    m = sc.model
+    phi = lambda x, u, p, dt: (x, None)  # noqa: E731
+    v = ca.DM.zeros(m.nu)
+    pv = ca.DM(sc.controller_params.to_vector())
+    _, res, _, _, ubg = stage_terms(
+        m, sc.nmpc, phi, ca.DM(x), v, v, pv, ca.DM([1.0, 0, 0, 0]), ca.DM(wr), wq
+    )
+    return [np.asarray(ca.DM(r)).ravel() for r in res], ubg
+
+
+def test_the_nmpc_keys_that_were_code_only_act_on_the_stage():
+    """nmpc.margin, rate_cap_radps, w_rate_cap, w_transverse and observer_beta, exposed as
+    file keys by issue 23, each change what the NMPC computes (values worked by hand)."""
+    from radopt.mpc.nmpc import FullNMPC
+
+    over = {
+        "nmpc.margin": 0.02,
+        "nmpc.rate_cap_radps": 1e-3,
+        "nmpc.w_rate_cap": 5.0,
+        "nmpc.w_transverse": 4.0,
+        "nmpc.w_rate": 1.0,
+        "nmpc.rate_scale_radps": 1e-3,
+        "nmpc.observer_beta": 0.2,
+    }
+    sc = load_scenario(HOLD, duration_s=10.0, overrides=over)
+    lay = sc.model.layout
+    x0 = np.asarray(sc.model.initial_state(np.array([1.0, 0, 0, 0]), np.zeros(3)), float)
+    # margin: every dT row's upper bound is 1 - margin = 0.98
+    _, ubg = _stage(sc, x0, np.zeros(3), 1.0)
+    assert ubg[0] == pytest.approx(0.98)
+    # rate cap (hold, wq = 1): a rate error of 3e-3 about x is 2 caps over:
+    # w_rate_cap * (3e-3 - 1e-3) / 1e-3 = 5 * 2 = 10 on x, 0 on y, z
+    x = lay.with_rate(x0, [3e-3, 0.0, 0.0])
+    res, _ = _stage(sc, x, np.zeros(3), 1.0)
+    np.testing.assert_allclose(res[2], [10.0, 0.0, 0.0], atol=1e-12)
+    # w_transverse (spin about z, wq = 0): the rate error across the axis weighs 4x:
+    # w_rate * k_tr * de / rate_scale = 1 * 4 * 1e-3 / 1e-3 = 4 on x; along z 1
+    x2 = lay.with_rate(x0, [1e-3, 0.0, 0.1 + 1e-3])
+    res2, _ = _stage(sc, x2, [0.0, 0.0, 0.1], 0.0)
+    np.testing.assert_allclose(res2[1], [4.0, 0.0, 1.0], atol=1e-9)
+    # observer_beta: the per-sample gain at the 1 s control interval is 1 - (1 - 0.2)^1
+    ctrl = FullNMPC(sc.model, sc.controller_params, sc.nmpc, control_dt_s=sc.dt_s)
+    assert ctrl.obs.beta == pytest.approx(0.2)
+
+
+@pytest.mark.parametrize(
+    "outages, needle",
+    [
+        ([(1.0, 2.0, 3.0)], "outages_s[0]: expected [t_start, t_end] (two finite numbers)"),
+        ([(2.0, 1.0)], "outages_s[0]: t_end must be > t_start"),
+        ([(1.0, 5.0), (4.0, 6.0)], "outages_s[1]: windows must be ordered and not overlap"),
+    ],
+)
+def test_star_tracker_outages_fail_from_code_as_from_a_file(outages, needle):
+    """One check of the outage windows: in code (once a bare ValueError for three numbers)
+    and from a file, the same message naming the key and the window."""
+    from radopt.estimation.config import StarTrackerConfig
+
+    with pytest.raises(InputError) as code_err:
+        StarTrackerConfig(outages_s=outages)
+    with pytest.raises(InputError) as file_err:
+        load_scenario(
+            HOLD, overrides={"sensors.star_tracker.outages_s": [list(w) for w in outages]}
+        )
+    assert str(code_err.value).startswith("sensors.star_tracker." + needle)
+    assert str(file_err.value) == "hold_srp.toml: " + str(code_err.value)
+
+
+def test_gyro_vectors_take_one_number_for_three():
+    from radopt.estimation.config import GyroConfig
+
+    g = GyroConfig(scale_factor_error=np.int64(0), bias_initial_radps=1e-4)
+    assert g.scale_factor_error == (0.0, 0.0, 0.0) and g.bias_initial_radps == (1e-4,) * 3
+    with pytest.raises(InputError, match="sensors.gyro.scale_factor_error: expected 3 numbers"):
+        GyroConfig(scale_factor_error=True)

@@ -14,7 +14,8 @@ failures (``failures``) and two initial-state errors drawn about a random axis:
 attitude, which stays the reference) and ``initial.rate_error_radps`` (a rate of this
 magnitude added to the file's). The controllers' and the control filter's numeric settings
 ([nmpc], [pd], [torque], [control_filter], as declared in their `radopt.settings` tables) are
-dispersible too, for tuning studies: each run rebuilds its controllers. The spacecraft (the
+dispersible too, for tuning studies: a run whose settings differ from the last one's on
+its worker builds its controllers anew (campaign.worker.controllers_for). The spacecraft (the
 controllers' own model), the limits and the estimator are not: they are the design.
 """
 

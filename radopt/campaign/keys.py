@@ -100,8 +100,7 @@ def check_dispersions(spec: CampaignSpec) -> None:
                 f"{', '.join(dispersible)}"
             )
         table = _settings_table(d.key)
-        # [pd] is read by every controller: the PD is everyone's last-resort backup
-        users = readers_of(table.TABLE) if table is not None and table.TABLE != "pd" else ()
+        users = readers_of(table.TABLE) if table is not None else ()
         if users and spec.controller not in users:
             raise InputError(
                 f"{where}: {d.key!r} does nothing here: the campaign flies the "

@@ -10,6 +10,7 @@ import argparse
 import math
 from pathlib import Path
 
+from radopt.cli.args import int_list
 from radopt.cli.output import emit_json, fmt, interrupted
 from radopt.cli.tables import failures_text, print_limits, print_pointing, print_step_and_limits
 from radopt.errors import InputError, PlantError, RadoptError
@@ -18,8 +19,19 @@ from radopt.mpc.bench import bench_mpc, plot_horizon_sweep
 from radopt.mpc.registry import COMPARED_CONTROLLERS, CONTROLLERS
 from radopt.mpc.run_log import summarize_log
 from radopt.mpc.runner import run_closed_loop
+from radopt.mpc.settings import NmpcSettings
 from radopt.outdir import locked_out_dir
 from radopt.problems import resolve_problem
+
+
+def _scenario(args: argparse.Namespace):
+    """The scenario of `mpc` / `compare-controllers`: FILE, --duration, --estimator."""
+    return scenario.load_scenario(
+        resolve_problem(args.file, kind="scenario"),
+        duration_s=args.duration,
+        duration_name="--duration",
+        estimator=args.estimator,
+    )
 
 
 def cmd_mpc(args: argparse.Namespace) -> int:
@@ -27,12 +39,7 @@ def cmd_mpc(args: argparse.Namespace) -> int:
         raise InputError(
             f"--controller must be one of {', '.join(CONTROLLERS)}, got {args.controller!r}"
         )
-    sc = scenario.load_scenario(
-        resolve_problem(args.file, kind="scenario"),
-        duration_s=args.duration,
-        duration_name="--duration",
-        estimator=args.estimator,
-    )
+    sc = _scenario(args)
     out = args.out or f"results/{sc.name}_{args.controller}"
     with locked_out_dir(out):
         try:
@@ -94,12 +101,7 @@ def cmd_compare_controllers(args: argparse.Namespace) -> int:
                 f"--controllers: expected comma-separated names from {', '.join(CONTROLLERS)}, "
                 f"got {args.controllers!r}"
             )
-    sc = scenario.load_scenario(
-        resolve_problem(args.file, kind="scenario"),
-        duration_s=args.duration,
-        duration_name="--duration",
-        estimator=args.estimator,
-    )
+    sc = _scenario(args)
     rows = []
     runs = {}
     base = args.out or f"results/{sc.name}_compare"
@@ -163,8 +165,13 @@ def cmd_compare_controllers(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_mpc(args: argparse.Namespace) -> int:
+    h = NmpcSettings.keys()["nmpc.horizon"]  # the sweep's horizons: what a file may set
+    horizons = (
+        tuple(int_list(args.horizons, "--horizons", int(h.lo), int(h.hi))) if args.horizons else ()
+    )
+    if args.plot and not horizons:
+        raise InputError("--plot draws the horizon sweep: give --horizons too")
     sc = scenario.load_scenario(resolve_problem(args.file or "hold_srp", kind="scenario"))
-    horizons = tuple(int(h) for h in args.horizons.split(",")) if args.horizons else ()
     d = bench_mpc(
         sc,
         steps=args.steps,

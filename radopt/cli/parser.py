@@ -23,7 +23,8 @@ from radopt.cli.args import (
     int_arg,
     plot_arg,
 )
-from radopt.mpc.registry import CONTROLLERS
+from radopt.estimation.config import ESTIMATOR_TYPES
+from radopt.mpc.registry import CONTROLLERS, REGISTRY
 
 DESCRIPTION = "Command-line interface: a thin layer over the library."
 
@@ -122,31 +123,32 @@ def _add_ocp(sub: argparse._SubParsersAction) -> None:
     s.set_defaults(func=command("solve", "cmd_solve"))
 
 
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    """--duration and --estimator of the closed-loop commands."""
+    p.add_argument("--duration", type=float, default=None, help="shorten the run, s")
+    p.add_argument(
+        "--estimator",
+        choices=ESTIMATOR_TYPES,
+        default=None,
+        help="override [estimator] type: mekf (sensors + filters) or truth (oracle)",
+    )
+
+
 def _add_mpc(sub: argparse._SubParsersAction) -> None:
     m = sub.add_parser("mpc", help="fly a closed-loop scenario")
     m.add_argument("file", help="scenario TOML or shipped name, e.g. hold_srp")
     m.add_argument(
-        "--controller", default="full", help="full | full-dense | full-ipopt | torque | pd"
+        "--controller",
+        default="full",
+        help="; ".join(f"{e.name}: {e.description}" for e in REGISTRY.values()),
     )
-    m.add_argument("--duration", type=float, default=None, help="shorten the run, s")
-    m.add_argument(
-        "--estimator",
-        choices=("mekf", "truth"),
-        default=None,
-        help="override [estimator] type: mekf (sensors + filters) or truth (oracle)",
-    )
+    _add_run_options(m)
     m.add_argument("--out", type=folder_arg, default=None)
     m.add_argument("--json", action="store_true")
     m.set_defaults(func=command("closed_loop", "cmd_mpc"))
     c = sub.add_parser("compare-controllers", help="the three controllers on one scenario")
     c.add_argument("file", help="scenario TOML or shipped name, e.g. hold_srp")
-    c.add_argument("--duration", type=float, default=None, help="shorten the run, s")
-    c.add_argument(
-        "--estimator",
-        choices=("mekf", "truth"),
-        default=None,
-        help="override [estimator] type: mekf (sensors + filters) or truth (oracle)",
-    )
+    _add_run_options(c)
     c.add_argument(
         "--out",
         type=folder_arg,

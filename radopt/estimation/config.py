@@ -28,7 +28,7 @@ import numpy as np
 
 from radopt.config import TomlReader
 from radopt.errors import InputError
-from radopt.settings import Settings, read_3, setting, unit_vector
+from radopt.settings import Settings, is_number, read_3, setting, unit_vector
 from radopt.units import ARCSEC_RAD
 
 RATE_MAX_HZ = 1000.0
@@ -46,47 +46,39 @@ def _check(cond: bool, what: str, value) -> None:
         raise InputError(f"{what}, got {value!r}")
 
 
-def _check_outages(name: str, outages: tuple[tuple[float, float], ...]) -> None:
-    prev_end = -np.inf
-    for i, w in enumerate(outages):
-        _check(len(w) == 2, f"{name}[{i}]: expected [t_start, t_end]", w)
-        t0, t1 = w
-        _check(
-            np.isfinite(t0) and np.isfinite(t1),
-            f"{name}[{i}]: expected [t_start, t_end] (two finite numbers)",
-            w,
-        )
-        _check(t1 > t0, f"{name}[{i}]: t_end must be > t_start", w)
-        _check(t0 >= prev_end, f"{name}[{i}]: windows must be ordered and not overlap", w)
-        prev_end = t1
-
-
-def _read_outages(r: TomlReader, key: str) -> tuple[tuple[float, float], ...]:
-    """[[t_start, t_end], ...] from the table (each pair two numbers; the order and overlap
-    are checked by StarTrackerConfig)."""
-    raw = r.data.get(key, [])
-    if not isinstance(raw, list):
-        raise r.fail(key, f"expected an array of [t_start, t_end] pairs, got {raw!r}")
-    out = []
+def _outage_windows(name: str, raw: Any) -> tuple[tuple[float, float], ...]:
+    """Outage windows as ((t_start, t_end), ...) floats: each two finite numbers, t_end >
+    t_start, ordered and not overlapping; InputError naming the key and window otherwise
+    (the one check, for a file's value and a value built in code alike)."""
+    _check(isinstance(raw, list | tuple), f"{name}: expected an array of [t_start, t_end]", raw)
+    out, prev_end = [], -np.inf
     for i, w in enumerate(raw):
-        ok = (
-            isinstance(w, list)
+        shown = list(w) if isinstance(w, list | tuple) else w  # as a file writes it
+        _check(
+            isinstance(w, list | tuple)
             and len(w) == 2
-            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in w)
+            and all(is_number(v) and math.isfinite(v) for v in w),
+            f"{name}[{i}]: expected [t_start, t_end] (two finite numbers)",
+            shown,
         )
-        if not ok or not all(np.isfinite(float(v)) for v in w):
-            raise r.fail(
-                f"{key}[{i}]", f"expected [t_start, t_end] (two finite numbers), got {w!r}"
-            )
-        out.append((float(w[0]), float(w[1])))
+        t0, t1 = float(w[0]), float(w[1])
+        _check(t1 > t0, f"{name}[{i}]: t_end must be > t_start", shown)
+        _check(t0 >= prev_end, f"{name}[{i}]: windows must be ordered and not overlap", shown)
+        out.append((t0, t1))
+        prev_end = t1
     return tuple(out)
+
+
+def _read_outages(r: TomlReader, key: str) -> Any:
+    """The table's outage windows as written (StarTrackerConfig checks them)."""
+    return r.data.get(key, [])
 
 
 def _read_vector_or_scalar(r: TomlReader, key: str) -> Any:
     """A key of 3 numbers that also takes one number for all three (kept as given: the
     class broadcasts and range-checks it)."""
     v = r.data[key]
-    if isinstance(v, int | float) and not isinstance(v, bool):
+    if is_number(v):
         return r.number(key)
     return tuple(float(x) for x in r.vector(key, 3))
 
@@ -173,12 +165,11 @@ class StarTrackerConfig(Settings):
     )
 
     def normalise(self) -> None:
-        outages = tuple((float(a), float(b)) for a, b in self.outages_s)
+        outages = _outage_windows(self.name_of("outages_s"), self.outages_s)
         object.__setattr__(self, "outages_s", outages)
 
     def check(self) -> None:
         unit_vector(self, "boresight_B")
-        _check_outages(self.name_of("outages_s"), self.outages_s)
 
     @property
     def period_s(self) -> float:
@@ -316,10 +307,8 @@ class GyroConfig(Settings):
     def normalise(self) -> None:
         for name in ("bias_initial_radps", "scale_factor_error"):
             raw = getattr(self, name)
-            if np.ndim(raw) == 0 and isinstance(raw, int | float | np.floating):
+            if is_number(raw):
                 object.__setattr__(self, name, (float(raw),) * 3)
-            elif isinstance(raw, list | np.ndarray):
-                object.__setattr__(self, name, tuple(float(v) for v in raw))
 
     @property
     def period_s(self) -> float:

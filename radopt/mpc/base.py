@@ -41,6 +41,14 @@ class Reference:
     w_radps: np.ndarray
     track_attitude: bool = True
 
+    def line_of_sight_B(self, boresight_B) -> np.ndarray:
+        """The body axis pointing is scored on: the spin axis of a spin, else (a tracked
+        attitude, or a spin at 0 rpm, which has no axis) the boresight; unit."""
+        n = float(np.linalg.norm(self.w_radps))
+        if self.track_attitude or n < 1e-12:
+            return np.asarray(boresight_B, dtype=float)
+        return np.asarray(self.w_radps, dtype=float) / n
+
 
 class Controller:
     """Base class. Subclasses implement step(); failed pairs are announced by set_failed."""

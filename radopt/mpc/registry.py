@@ -111,5 +111,8 @@ COMPARED_CONTROLLERS = ("full", "torque", "pd")
 
 
 def readers_of(table: str) -> tuple[str, ...]:
-    """The controllers that read a settings table ("nmpc", "torque", "pd")."""
+    """The controllers that read a settings table ("nmpc", "torque", "pd"): [pd] is every
+    controller's, the PD being everyone's last-resort backup."""
+    if table == PdSettings.TABLE:
+        return CONTROLLERS
     return tuple(e.name for e in REGISTRY.values() if e.settings.TABLE == table)

@@ -18,11 +18,12 @@ from radopt.pointing import los_roll_total, pointing_block
 from radopt.units import ARCSEC_RAD as ARCSEC
 
 
-def pointing_error_arcsec(q: np.ndarray, ref) -> float:
-    """Attitude error (tracked attitude) or spin-axis direction error (spin), arcsec."""
+def pointing_error_arcsec(q: np.ndarray, ref, boresight_B=(0.0, 0.0, 1.0)) -> float:
+    """Attitude error (tracked attitude) or the direction error of the line of sight (a spin:
+    its axis; a spin at 0 rpm: the boresight), arcsec."""
     if ref.track_attitude:
         return float(attitude_error_small_rad(q, ref.q)[0] / ARCSEC)
-    axis_B = ref.w_radps / max(np.linalg.norm(ref.w_radps), 1e-30)
+    axis_B = ref.line_of_sight_B(boresight_B)
     a_I = body_to_inertial(q, axis_B)
     t_I = body_to_inertial(ref.q, axis_B)
     c = float(np.clip(a_I @ t_I, -1, 1))
@@ -40,13 +41,11 @@ def _axes_at(sc: MpcScenario, t_s) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     q_ref = np.array([r.q for r in refs]).reshape(-1, 4)
     track = np.array([r.track_attitude for r in refs], dtype=bool)
 
-    def axis(r) -> np.ndarray:  # a spin at 0 rpm has no axis: score the boresight
-        n = float(np.linalg.norm(r.w_radps))
-        return b if r.track_attitude or n < 1e-12 else np.asarray(r.w_radps) / n
-
-    axes = np.array([axis(r) for r in refs]).reshape(-1, 3)
-    kind = {True: "boresight", False: "spin axis"}
-    los_axis = "/".join(kind[v] for v in sorted(set(track.tolist()), reverse=True)) or "boresight"
+    axes = np.array([r.line_of_sight_B(b) for r in refs]).reshape(-1, 3)
+    # the label says which axis was scored (a spin at 0 rpm scores the boresight)
+    spin = [not r.track_attitude and np.linalg.norm(r.w_radps) >= 1e-12 for r in refs]
+    kind = {False: "boresight", True: "spin axis"}
+    los_axis = "/".join(kind[v] for v in sorted(set(spin))) or "boresight"
     return q_ref, axes, track, los_axis
 
 
@@ -88,9 +87,12 @@ def pointing_summary(
     return block, (np.asarray(t_s), err, kt, know)
 
 
-def control_filter_report(sc: MpcScenario, sensing) -> dict:
+def control_filter_report(sc: MpcScenario, sensing, failed: bool = False) -> dict:
     """The control filter's own error over the hold window: what the controllers acted on
-    against the truth (LOS and total RMS, arcsec), beside the estimator's knowledge."""
+    against the truth (LOS and total RMS, arcsec), beside the estimator's knowledge. A
+    failed run keeps the keys with null values."""
+    if failed:
+        return {"enabled": True, "los_rms_arcsec": None, "total_rms_arcsec": None}
     t = np.asarray([h[0] for h in sensing.control_history])
     qc = np.asarray([h[1] for h in sensing.control_history])
     qt = np.asarray([h[2] for h in sensing.control_history])

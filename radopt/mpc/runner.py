@@ -27,7 +27,6 @@ from radopt.mpc.progress import progress_bar
 from radopt.mpc.registry import REGISTRY
 from radopt.mpc.run_log import RunLog, summarize_log
 from radopt.mpc.run_metrics import (
-    _null_leaves,
     control_filter_report,
     pointing_error_arcsec,
     pointing_kind,
@@ -37,10 +36,9 @@ from radopt.mpc.run_metrics import (
     steady_window_s,
     summarize_run,
 )
-from radopt.mpc.scenario import MpcScenario, dT_knowledge_K
+from radopt.mpc.scenario import MpcScenario
 from radopt.mpc.sensing import make_sensing
 from radopt.mpc.supervisor import Command, CommandSupervisor
-from radopt.mpc.torque_level import PDController
 from radopt.provenance import provenance
 from radopt.signals import InterruptGuard, check_terminated, deferred_signals
 from radopt.units import ARCSEC_RAD as ARCSEC
@@ -69,14 +67,11 @@ __all__ = [
 
 def measurement_uncertainty(sc: MpcScenario) -> dict[str, float]:
     """How far the vane temperatures the controller sees may be from the truth, for the
-    torque-level power guard: the estimator's dT knowledge (scenario.dT_knowledge_K, which
-    also tightens the NMPC's dT bound), or the truth sensing's delay (exact, but delay_steps
-    intervals old)."""
+    torque-level power guard: the estimator's dT knowledge (the loader's
+    scenario.dT_knowledge_K, the same allowance the NMPC's dT bound makes), or the truth
+    sensing's delay (exact, but delay_steps intervals old)."""
     age = sc.delay_steps * sc.dt_s if sc.estimator.type == "truth" else 0.0
-    return {
-        "dT_uncertainty_K": dT_knowledge_K(sc.estimator.type, sc.sensors),
-        "measurement_age_s": age,
-    }
+    return {"dT_uncertainty_K": sc.nmpc.dT_uncertainty_K, "measurement_age_s": age}
 
 
 def _torque_level_common(sc: MpcScenario) -> dict[str, Any]:
@@ -117,15 +112,10 @@ class RunOutput:
     pointing_errors: tuple | None = None
 
 
-def make_backup(sc: MpcScenario) -> PDController:
-    """The last-resort baseline of a scenario: quaternion PD through the allocator."""
-    return PDController(
-        sc.model,
-        sc.controller_params,
-        sc.dt_s,
-        **dataclasses.asdict(sc.pd),
-        **_torque_level_common(sc),
-    )
+def make_backup(sc: MpcScenario) -> Controller:
+    """The last-resort baseline of a scenario: the registry's PD (quaternion PD through the
+    allocator), built anew."""
+    return make_controller(sc, "pd")
 
 
 def make_supervisor(
@@ -237,7 +227,8 @@ def run_closed_loop(
             "controller_build": build,
         }
         log = RunLog(out / "log.jsonl", header)
-    point[0] = pointing_error_arcsec(lay.quaternion(x), sc.reference_at(0.0))
+    los_B = sc.pointing.boresight_B or sc.sensors.star_tracker.boresight_B
+    point[0] = pointing_error_arcsec(lay.quaternion(x), sc.reference_at(0.0), los_B)
     done, stop, interrupted = 0, None, None  # steps completed; why the run ended early
     try:
         for k in range(k_steps):
@@ -259,7 +250,8 @@ def run_closed_loop(
                 break
             u_sent = cmd.currents_A
             X[k + 1] = x
-            point[k + 1] = pointing_error_arcsec(lay.quaternion(x), sc.reference_at(t + sc.dt_s))
+            ref_next = sc.reference_at(t + sc.dt_s)
+            point[k + 1] = pointing_error_arcsec(lay.quaternion(x), ref_next, los_B)
             if log is not None:
                 with InterruptGuard():  # CasADi output evaluation, as above
                     row = log_row(sc, k, t + sc.dt_s, x, cmd, params, float(point[k + 1]))
@@ -385,10 +377,8 @@ def finish_run(
         sc, t_s, X, rec, sensing, error is not None, series=True
     )
     if summary["estimation"] is not None and getattr(sensing, "control_history", None):
-        cf = control_filter_report(sc, sensing)
-        summary["estimation"]["control_filter"] = (
-            cf if error is None else {**_null_leaves(cf), "enabled": True}
-        )
+        cf = control_filter_report(sc, sensing, failed=error is not None)
+        summary["estimation"]["control_filter"] = cf
     summary["command_latency_s"] = sc.command_latency_s
     summary["controller_build"] = controller_build
     summary["limits"] = getattr(sc, "limits", None) or None  # in force, and where from

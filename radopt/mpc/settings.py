@@ -28,6 +28,21 @@ def default_model_dt_s(dt_s: float) -> float:
     return max(1, round(DEFAULT_MODEL_DT_S / dt_s)) * dt_s
 
 
+def _spacecraft_limit(meaning: str, unit: str, hi: float) -> Any:
+    """A limit the NMPC takes from [limits] (None: the spacecraft's), set by code only."""
+    return setting(
+        None,
+        f"{meaning} (None: the spacecraft's)",
+        unit,
+        kind="number",
+        lo=0.0,
+        hi=hi,
+        lo_open=True,
+        toml=None,
+        optional=True,
+    )
+
+
 @dataclass(frozen=True)
 class NmpcSettings(Settings):
     """Horizon, weights and limits of the full NMPC ([nmpc]; SI).
@@ -126,39 +141,9 @@ class NmpcSettings(Settings):
     current_scale_A: float = setting(
         0.01, "current that costs one unit", "A", lo=0.0, hi=100.0, lo_open=True, toml=None
     )
-    dT_max_K: float | None = setting(
-        None,
-        "dT limit (None: the spacecraft's)",
-        "K",
-        kind="number",
-        lo=0.0,
-        hi=1e3,
-        lo_open=True,
-        toml=None,
-        optional=True,
-    )
-    power_max_W: float | None = setting(
-        None,
-        "total TED power limit (None: the spacecraft's)",
-        "W",
-        kind="number",
-        lo=0.0,
-        hi=1e6,
-        lo_open=True,
-        toml=None,
-        optional=True,
-    )
-    current_max_A: float | None = setting(
-        None,
-        "TED current limit (None: the spacecraft's)",
-        "A",
-        kind="number",
-        lo=0.0,
-        hi=1e3,
-        lo_open=True,
-        toml=None,
-        optional=True,
-    )
+    dT_max_K: float | None = _spacecraft_limit("dT limit", "K", 1e3)
+    power_max_W: float | None = _spacecraft_limit("total TED power limit", "W", 1e6)
+    current_max_A: float | None = _spacecraft_limit("TED current limit", "A", 1e3)
     knudsen: tuple[float, float] = setting(
         (1e-3, 10.0), "Knudsen band (low, high)", "1", lo=0.0, hi=1e6, lo_open=True, toml=None
     )
