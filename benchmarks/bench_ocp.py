@@ -49,7 +49,7 @@ def main() -> None:
             "final_time_s": res.final_time_s,
             "solve_time_s": res.solve_time_s,
             "iterations": res.iterations,
-            "intervals": p.intervals,
+            "intervals": p.grid.intervals,
             "resim_attitude_error_arcsec": res.resim.final_attitude_error_arcsec,
             "resim_rate_error_radps": res.resim.final_rate_error_radps,
             "resim_max_violation_rel": res.resim.max_violation_rel,

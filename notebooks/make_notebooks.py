@@ -273,7 +273,7 @@ def slew_and_spinup() -> list:
             "so it runs in the test suite."
         ),
         code(
-            "import dataclasses\nimport numpy as np\nimport matplotlib.pyplot as plt\n"
+            "import numpy as np\nimport matplotlib.pyplot as plt\n"
             "from IPython.display import Image, display\n"
             "from radopt.ocp import load_ocp, solve_ocp, write_outputs\n"
             "from radopt.spacecraft.loader import PROBLEMS_DIR"
@@ -287,8 +287,8 @@ def slew_and_spinup() -> list:
         code(
             "p = load_ocp(PROBLEMS_DIR / 'slew_90deg.toml')\n"
             "from radopt.dynamics.model import AttitudeModel\n"
-            "ideal = dataclasses.replace(p, model=AttitudeModel(p.spacecraft, actuator='ideal', srp=False),\n"
-            "                            intervals=40, substeps=4)\n"
+            "ideal = p.with_(model=AttitudeModel(p.spacecraft, actuator='ideal', srp=False),\n"
+            "                intervals=40, substeps=4)\n"
             "r = solve_ocp(ideal, eigenaxis=True)\n"
             "free = solve_ocp(ideal)\n"
             "T_star = 2 * np.sqrt(np.pi / 2 * p.params.inertia_kgm2[0, 0] / ideal.limits.torque_max_Nm[0])\n"
@@ -304,7 +304,7 @@ def slew_and_spinup() -> list:
         ),
         md("## The thermal model: 90 deg slew"),
         code(
-            "pt = dataclasses.replace(p, intervals=12, substeps=2)\n"
+            "pt = p.with_(intervals=12, substeps=2)\n"
             "rt = solve_ocp(pt)\n"
             "print(rt.status, f'T = {rt.final_time_s:.1f} s, solve {rt.solve_time_s:.1f} s')\n"
             "print(rt.resim.to_dict())\n"
@@ -326,7 +326,7 @@ def slew_and_spinup() -> list:
         ),
         md("## Spin-up to 1 RPM about the long axis"),
         code(
-            "ps = dataclasses.replace(load_ocp(PROBLEMS_DIR / 'spinup_1rpm.toml'), intervals=10, substeps=2)\n"
+            "ps = load_ocp(PROBLEMS_DIR / 'spinup_1rpm.toml').with_(intervals=10, substeps=2)\n"
             "rs = solve_ocp(ps)\n"
             "print(rs.status, f'T = {rs.final_time_s:.1f} s; final rate error '\n"
             '      f"{100 * rs.resim.final_rate_rel_error:.3f} % of 1 RPM")'

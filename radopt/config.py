@@ -291,7 +291,7 @@ def keys_markdown(keys: dict[str, Key]) -> str:
         else:
             dflt = _g(float(k.default))
         acc = k.range_text()
-        if k.kind == "vector":
+        if k.kind == "vector" or (k.kind == "custom" and k.n):
             many = f"{k.n} numbers" if k.n else "a list of numbers"
             acc = f"{many}, each in {acc}" if acc else many
         if k.ceiling:

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -14,9 +15,10 @@ from radopt.dynamics.quaternion import check_unit_quaternion
 from radopt.errors import InputError
 from radopt.physics.constants import SOLAR_PRESSURE_1AU_N_PER_M2
 from radopt.problems import DEFAULT_SPACECRAFT_REF, PROBLEMS_DIR, resolve_problem
+from radopt.settings import Settings, setting
 from radopt.spacecraft.loader import KEYS as SPACECRAFT_KEYS
 from radopt.spacecraft.loader import load_spacecraft
-from radopt.spacecraft.model import Spacecraft
+from radopt.spacecraft.model import Limits, Spacecraft
 
 DEFAULT_SUN_I = (0.6, 0.8, 0.0)
 """Sun direction in the inertial frame when a problem file gives none (unit)."""
@@ -41,16 +43,22 @@ DURATION_KEY = Key(
 )
 """[problem] duration_s of the open- and closed-loop files."""
 
+AXIS_KEY = Key(
+    "vector",
+    "slew or spin axis, body frame at q0 (normalised; not zero)",
+    "1",
+    -1e3,
+    1e3,
+    [0.0, 0.0, 1.0],
+    n=3,
+)
+"""The axis of a slew or spin: an OCP file's maneuver.axis, a scenario's phases.axis."""
+
 LIMIT_KEYS: dict[str, Key] = {
-    "limits.dT_max_K": replace(SPACECRAFT_KEYS["limits.dT_max_K"], default="the spacecraft's"),
-    "limits.power_max_W": replace(
-        SPACECRAFT_KEYS["limits.power_max_W"], default="the spacecraft's"
-    ),
-    "limits.current_max_A": replace(
-        SPACECRAFT_KEYS["limits.current_max_A"],
-        default="the spacecraft's",
-        meaning="TED current limit (at most the weakest TED's rating)",
-    ),
+    **{
+        name: replace(key, default="the spacecraft's", doc_default="")
+        for name, key in Limits.keys().items()
+    },
     "limits.knudsen": Key(
         "vector",
         "band [low, high] on every pair's Knudsen number (low < high)",
@@ -63,67 +71,6 @@ LIMIT_KEYS: dict[str, Key] = {
 }
 """[limits] keys the OCP and closed-loop files share (problem file over spacecraft file)."""
 
-KEYS: dict[str, Key] = {
-    "problem.spacecraft": Key(
-        "string",
-        "spacecraft file, relative to the problem file, then to the shipped ones",
-        default=DEFAULT_SPACECRAFT_REF,
-    ),
-    # [disturbances]
-    "disturbances.srp": Key("boolean", "solar radiation pressure torque on", default=True),
-    "disturbances.sun_I": Key(
-        "vector",
-        "sun direction, inertial frame (normalised; not zero)",
-        "1",
-        -1e3,
-        1e3,
-        list(DEFAULT_SUN_I),
-        n=3,
-    ),
-    "disturbances.srp_pressure_N_per_m2": Key(
-        "number",
-        "solar radiation pressure (4.56e-6 at 1 AU)",
-        "N/m^2",
-        0.0,
-        1e-3,
-        SOLAR_PRESSURE_1AU_N_PER_M2,
-    ),
-    "disturbances.gravity_gradient": Key("boolean", "gravity-gradient torque on", default=False),
-    "disturbances.altitude_m": Key(
-        "number", "circular-orbit altitude (gravity gradient, nadir)", "m", 1e5, 1e8, 500e3
-    ),
-    "disturbances.torque_const_Nm": Key(
-        "vector", "constant body torque", "N m", -1e-3, 1e-3, [0.0, 0.0, 0.0], n=3
-    ),
-    # [mismatch]: the plant's parameters as multiples of the model's
-    "mismatch.force_gain": Key("number", "radiometric force multiplier", "1", 0.01, 10.0, 1.0),
-    "mismatch.inertia_scale": Key(
-        "vector", "principal-axis inertia multipliers", "1", 0.1, 10.0, [1.0, 1.0, 1.0], n=3
-    ),
-    "mismatch.alpha_scale": Key("number", "accommodation multiplier", "1", 0.1, 10.0, 1.0),
-    "mismatch.gap_conductance_scale": Key(
-        "number", "gas-gap conductance multiplier", "1", 0.1, 10.0, 1.0
-    ),
-    "mismatch.ted_conductance_scale": Key(
-        "number", "TED conductance multiplier", "1", 0.1, 10.0, 1.0
-    ),
-    "mismatch.sink_temperature_offset_K": Key(
-        "number",
-        f"plant sink temperature minus the model's (the sum stays in "
-        f"[{SINK_RANGE_K[0]:g}, {SINK_RANGE_K[1]:g}] K)",
-        "K",
-        -100.0,
-        100.0,
-        0.0,
-    ),
-    # [initial]
-    "initial.q": Key(
-        "vector", "attitude quaternion, scalar first (unit)", "1", -1.0, 1.0, [1, 0, 0, 0], n=4
-    ),
-    "initial.w_radps": Key("vector", "body rate", "rad/s", -1.0, 1.0, [0.0, 0.0, 0.0], n=3),
-}
-"""Keys shared by the OCP, scenario and open-loop files (docs/keys.md)."""
-
 
 def resolve_spacecraft(r: TomlReader, base_dir: Path) -> Spacecraft:
     """Load `spacecraft` (relative to the problem file, then to the shipped ones), default 3U."""
@@ -135,31 +82,48 @@ def resolve_spacecraft(r: TomlReader, base_dir: Path) -> Spacecraft:
 
 
 @dataclass(frozen=True)
-class Disturbances:
-    """Disturbance settings of a scenario (SI; the defaults are the problem files' defaults).
+class Disturbances(Settings):
+    """Disturbance settings of a scenario (SI; the [disturbances] table).
 
     sun_I is the unit sun direction in the inertial frame (normalised here), altitude_m sets
     the gravity-gradient gain and the nadir rotation, torque_const_Nm a constant body torque.
     """
 
-    srp: bool = True
-    sun_I: np.ndarray = field(default_factory=lambda: np.array(DEFAULT_SUN_I))
-    srp_pressure_N_per_m2: float = SOLAR_PRESSURE_1AU_N_PER_M2
-    gravity_gradient: bool = False
-    altitude_m: float = 500e3
-    torque_const_Nm: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    TABLE: ClassVar[str] = "disturbances"
 
-    def __post_init__(self) -> None:
-        sun = np.asarray(self.sun_I, dtype=float).reshape(-1)
-        n = float(np.linalg.norm(sun)) if sun.shape == (3,) else 0.0
-        if not (np.isfinite(n) and n > 0):
-            raise InputError(f"Disturbances: sun_I must be a non-zero 3-vector, got {self.sun_I!r}")
-        tc = np.asarray(self.torque_const_Nm, dtype=float).reshape(-1)
-        if tc.shape != (3,) or not np.all(np.isfinite(tc)):
-            got = self.torque_const_Nm
-            raise InputError(f"Disturbances: torque_const_Nm must be 3 finite values, got {got!r}")
-        object.__setattr__(self, "sun_I", sun / n)
-        object.__setattr__(self, "torque_const_Nm", tc)
+    srp: bool = setting(True, "solar radiation pressure torque on")
+    sun_I: np.ndarray = setting(
+        DEFAULT_SUN_I,
+        "sun direction, inertial frame (normalised; not zero)",
+        "1",
+        lo=-1e3,
+        hi=1e3,
+        array=True,
+    )
+    srp_pressure_N_per_m2: float = setting(
+        SOLAR_PRESSURE_1AU_N_PER_M2,
+        "solar radiation pressure (4.56e-6 at 1 AU)",
+        "N/m^2",
+        lo=0.0,
+        hi=1e-3,
+    )
+    gravity_gradient: bool = setting(False, "gravity-gradient torque on")
+    altitude_m: float = setting(
+        500e3, "circular-orbit altitude (gravity gradient, nadir)", "m", lo=1e5, hi=1e8
+    )
+    torque_const_Nm: np.ndarray = setting(
+        (0.0, 0.0, 0.0), "constant body torque", "N m", lo=-1e-3, hi=1e-3, array=True
+    )
+
+    def check(self) -> None:
+        n = float(np.linalg.norm(self.sun_I))
+        if not n >= 1e-6:
+            raise InputError(
+                f"disturbances.sun_I: must be a non-zero vector, got {self.sun_I.tolist()}"
+            )
+        unit = self.sun_I / n
+        unit.flags.writeable = False
+        object.__setattr__(self, "sun_I", unit)
 
     def params_at(self, base: ModelParams, t_s: float) -> ModelParams:
         """Model parameters with the disturbance state at time t_s."""
@@ -173,65 +137,98 @@ class Disturbances:
         )
 
 
+@dataclass(frozen=True)
+class Mismatch(Settings):
+    """The plant's parameters as multiples of the model's (the [mismatch] table)."""
+
+    TABLE: ClassVar[str] = "mismatch"
+
+    force_gain: float = setting(1.0, "radiometric force multiplier", "1", lo=0.01, hi=10.0)
+    inertia_scale: tuple[float, float, float] = setting(
+        (1.0, 1.0, 1.0), "principal-axis inertia multipliers", "1", lo=0.1, hi=10.0
+    )
+    alpha_scale: float = setting(1.0, "accommodation multiplier", "1", lo=0.1, hi=10.0)
+    gap_conductance_scale: float = setting(
+        1.0, "gas-gap conductance multiplier", "1", lo=0.1, hi=10.0
+    )
+    ted_conductance_scale: float = setting(1.0, "TED conductance multiplier", "1", lo=0.1, hi=10.0)
+    sink_temperature_offset_K: float = setting(
+        0.0,
+        f"plant sink temperature minus the model's (the sum stays in "
+        f"[{SINK_RANGE_K[0]:g}, {SINK_RANGE_K[1]:g}] K)",
+        "K",
+        lo=-100.0,
+        hi=100.0,
+    )
+
+    def plant(self, nominal: ModelParams) -> ModelParams:
+        """The plant's parameters: these multiples of the nominal ones (InputError if the
+        plant's sink temperature leaves the accepted range)."""
+        sink = nominal.sink_temperature_K + self.sink_temperature_offset_K
+        if not SINK_RANGE_K[0] <= sink <= SINK_RANGE_K[1]:
+            raise InputError(
+                f"mismatch.sink_temperature_offset_K: puts the plant's sink at {sink:g} K, "
+                f"outside [{SINK_RANGE_K[0]:g}, {SINK_RANGE_K[1]:g}] K"
+            )
+        S = np.diag(np.sqrt(self.inertia_scale))
+        return nominal.with_(
+            force_gain=self.force_gain,
+            inertia_kgm2=S @ nominal.inertia_kgm2 @ S,
+            alpha_scale=self.alpha_scale,
+            gap_conductance_scale=self.gap_conductance_scale,
+            ted_conductance_scale=self.ted_conductance_scale,
+            sink_temperature_K=sink,
+        )
+
+
+@dataclass(frozen=True)
+class Initial(Settings):
+    """The initial attitude and rate of a run (the [initial] table)."""
+
+    TABLE: ClassVar[str] = "initial"
+    DISPERSIBLE: ClassVar[bool] = False  # a campaign disperses initial errors instead
+
+    q: np.ndarray = setting(
+        (1.0, 0.0, 0.0, 0.0),
+        "attitude quaternion, scalar first (unit)",
+        "1",
+        lo=-1.0,
+        hi=1.0,
+        array=True,
+    )
+    w_radps: np.ndarray = setting(
+        (0.0, 0.0, 0.0), "body rate", "rad/s", lo=-1.0, hi=1.0, array=True, dispersible=True
+    )
+
+    def check(self) -> None:
+        object.__setattr__(self, "q", check_unit_quaternion("initial.q", self.q))
+
+
+KEYS: dict[str, Key] = {
+    "problem.spacecraft": Key(
+        "string",
+        "spacecraft file, relative to the problem file, then to the shipped ones",
+        default=DEFAULT_SPACECRAFT_REF,
+    ),
+    **Disturbances.keys(),
+    **Mismatch.keys(),
+    **Initial.keys(),
+}
+"""Keys shared by the OCP, scenario and open-loop files (docs/keys.md)."""
+
+
 def read_disturbances(root: TomlReader) -> Disturbances:
     """The optional [disturbances] table."""
-    d = root.sub("disturbances", required=False)
-    d.unknown_keys(
-        {
-            "srp",
-            "sun_I",
-            "srp_pressure_N_per_m2",
-            "gravity_gradient",
-            "altitude_m",
-            "torque_const_Nm",
-        }
-    )
-    D = Disturbances()  # the defaults live in one place
-    sun = d.key(KEYS, "disturbances.sun_I", D.sun_I)
-    if not np.linalg.norm(sun) >= 1e-6:
-        raise d.fail("sun_I", f"must be a non-zero vector, got {sun.tolist()}")
-    return Disturbances(
-        srp=d.key(KEYS, "disturbances.srp", D.srp),
-        sun_I=sun,
-        srp_pressure_N_per_m2=d.key(
-            KEYS, "disturbances.srp_pressure_N_per_m2", D.srp_pressure_N_per_m2
-        ),
-        gravity_gradient=d.key(KEYS, "disturbances.gravity_gradient", D.gravity_gradient),
-        altitude_m=d.key(KEYS, "disturbances.altitude_m", D.altitude_m),
-        torque_const_Nm=d.key(KEYS, "disturbances.torque_const_Nm", D.torque_const_Nm),
-    )
+    return Disturbances.read(root.sub("disturbances", required=False))
 
 
 def read_mismatch(root: TomlReader, nominal: ModelParams) -> ModelParams:
     """Plant parameters from the optional [mismatch] table (multipliers on nominal values)."""
-    m = root.sub("mismatch", required=False)
-    m.unknown_keys(
-        {
-            "force_gain",
-            "inertia_scale",
-            "alpha_scale",
-            "gap_conductance_scale",
-            "ted_conductance_scale",
-            "sink_temperature_offset_K",
-        }
-    )
-    scale = m.key(KEYS, "mismatch.inertia_scale")
-    S = np.diag(np.sqrt(scale))
-    sink = nominal.sink_temperature_K + m.key(KEYS, "mismatch.sink_temperature_offset_K")
-    if not SINK_RANGE_K[0] <= sink <= SINK_RANGE_K[1]:
-        raise m.fail(
-            "sink_temperature_offset_K",
-            f"puts the plant's sink at {sink:g} K, outside "
-            f"[{SINK_RANGE_K[0]:g}, {SINK_RANGE_K[1]:g}] K",
-        )
-    return nominal.with_(
-        force_gain=m.key(KEYS, "mismatch.force_gain"),
-        inertia_kgm2=S @ nominal.inertia_kgm2 @ S,
-        alpha_scale=m.key(KEYS, "mismatch.alpha_scale"),
-        gap_conductance_scale=m.key(KEYS, "mismatch.gap_conductance_scale"),
-        ted_conductance_scale=m.key(KEYS, "mismatch.ted_conductance_scale"),
-        sink_temperature_K=sink,
-    )
+    mismatch = Mismatch.read(root.sub("mismatch", required=False))
+    try:
+        return mismatch.plant(nominal)
+    except InputError as exc:
+        raise InputError(f"{root.fname}: {exc}") from None
 
 
 def open_problem(
@@ -254,10 +251,8 @@ def open_problem(
 
 def read_initial(root: TomlReader) -> tuple[np.ndarray, np.ndarray]:
     """The optional [initial] table: unit quaternion q (scalar first) and body rate, rad/s."""
-    ini = root.sub("initial", required=False)
-    ini.unknown_keys({"q", "w_radps"})
-    q0 = check_unit_quaternion(f"{root.fname}: initial.q", ini.key(KEYS, "initial.q"))
-    return q0, ini.key(KEYS, "initial.w_radps")
+    ini = Initial.read(root.sub("initial", required=False))
+    return ini.q, ini.w_radps
 
 
 def set_dotted(data: dict, dotted: str, value, fname: str = "file") -> None:

@@ -28,6 +28,9 @@ _META = "radopt.setting"
 
 _NO_KEY = object()
 
+REQUIRED: Any = dataclasses.MISSING
+"""The default of a setting that has none: the field must be given (a required file key)."""
+
 
 @dataclass(frozen=True)
 class Declared:
@@ -41,6 +44,8 @@ class Declared:
     dispersible: bool = True
     optional: bool = False
     reader: Any = None  # kind "custom": reader(table, key) -> the SI value
+    array: bool = False  # a vector held as a float NumPy array (the physics does arithmetic)
+    hint: str = ""  # added to an out-of-range error: why the range is what it is
 
 
 def setting(
@@ -61,6 +66,8 @@ def setting(
     dispersible: bool | None = None,
     optional: bool = False,
     reader: Any = None,
+    array: bool = False,
+    hint: str = "",
 ) -> Any:
     """A dataclass field declaring one setting (see the module docstring).
 
@@ -69,8 +76,11 @@ def setting(
     is inferred from the default (bool, int, float, tuple: "vector", str with options:
     "choice") unless given; kind "custom" is read by reader(table, key) -> SI value and
     checked by the class's `check`. toml: the key name (default: the field's name; None: not
-    a file key). dispersible: numbers, integers and vectors of file keys by default (the
-    class's DISPERSIBLE).
+    a file key; a dotted name is a key of another table, e.g. "thermal.sink_temperature_K").
+    dispersible: numbers, integers and vectors of file keys by default (the class's
+    DISPERSIBLE). REQUIRED as the default: the field must be given (give kind=). array: a
+    vector held as a float NumPy array. hint: text added to an out-of-range error (from a
+    file or from code), e.g. why the range is what it is.
     """
     if kind is None:
         if isinstance(default, bool):
@@ -85,7 +95,7 @@ def setting(
             kind = "choice" if options else "string"
         else:
             raise TypeError(f"setting {meaning!r}: give kind= for a default of {default!r}")
-    key_default: Any = default
+    key_default: Any = None if default is REQUIRED else default
     if isinstance(default, float) and to_si != 1.0:
         key_default = default / to_si
     elif isinstance(default, tuple):
@@ -103,10 +113,57 @@ def setting(
         ceiling=ceiling,
         doc_default=doc_default,
     )
-    decl = {"key": key, "toml": toml, "to_si": to_si, "optional": optional, "reader": reader}
+    decl = {
+        "key": key,
+        "toml": toml,
+        "to_si": to_si,
+        "optional": optional,
+        "reader": reader,
+        "array": array,
+        "hint": hint,
+    }
     if dispersible is not None:
         decl["dispersible"] = dispersible
+    if default is REQUIRED:
+        return dataclasses.field(metadata={_META: decl})
     return dataclasses.field(default=default, metadata={_META: decl})
+
+
+def optional_number(meaning: str, unit: str = "", **kw: Any) -> Any:
+    """A `setting` number that may be absent: None (the default) means not set, e.g. a limit
+    taken from elsewhere or a value an option switches on."""
+    return setting(None, meaning, unit, kind="number", optional=True, **kw)
+
+
+def setting_of_key(key: Key, default: Any, **changes: Any) -> Any:
+    """A `setting` field declared by an existing `Key` (its kind, range, unit, meaning), with
+    `changes` to the declaration: one declaration of a key two tables share."""
+    kw = {
+        "meaning": key.meaning,
+        "unit": key.unit,
+        "lo": key.lo,
+        "hi": key.hi,
+        "lo_open": key.lo_open,
+        "kind": key.kind,
+        "n": key.n,
+        "options": key.options,
+        "ceiling": key.ceiling,
+        "doc_default": key.doc_default,
+    }
+    kw.update(changes)
+    return setting(default, **kw)
+
+
+def setting_like(cls: type, field: str, **changes: Any) -> Any:
+    """A `setting` field declared as `cls.field` is, with `changes` to its declaration (e.g.
+    default=REQUIRED, doc_default=...)."""
+    for f in dataclasses.fields(cls):
+        if f.name == field and _META in f.metadata:
+            meta = dict(f.metadata[_META])
+            key = meta.pop("key")
+            default = changes.pop("default", f.default)
+            return setting_of_key(key, default, **{**meta, **changes})
+    raise TypeError(f"{cls.__name__}.{field} is not a declared setting")
 
 
 def _symbolic(value: Any) -> bool:
@@ -228,7 +285,11 @@ class Settings:
             object.__setattr__(self, f.name, value)
             bad = why_not(d.key, value, d.to_si)
             if bad:
-                raise InputError(f"{self.name_of(f.name)}: {bad[0]}, got {bad[1]!r}")
+                raise InputError(f"{self.name_of(f.name)}: {bad[0]}, got {bad[1]!r}{d.hint}")
+            if d.array:
+                arr = np.array(value, dtype=float)
+                arr.flags.writeable = False  # frozen like the dataclass around it
+                object.__setattr__(self, f.name, arr)
         self.check()
 
     def normalise(self) -> None:
@@ -264,6 +325,8 @@ class Settings:
                             dispersible=bool(dispersible and toml is not None),
                             optional=meta["optional"],
                             reader=meta["reader"],
+                            array=meta["array"],
+                            hint=meta["hint"],
                         ),
                     )
                 )
@@ -271,30 +334,36 @@ class Settings:
         return cls._declared_cache
 
     @classmethod
+    def _full(cls, toml: str) -> str:
+        """The full key name of a declared TOML key ("table.key")."""
+        return toml if "." in toml else f"{cls.TABLE}.{toml}"
+
+    @classmethod
     def name_of(cls, field: str) -> str:
         """How errors name a field: "table.key" for a file key, else "Class.field"."""
         for f, d in cls.declared():
             if f.name == field and d.toml is not None:
-                return f"{cls.TABLE}.{d.toml}"
+                return cls._full(d.toml)
         return f"{cls.__name__}.{field}"
 
     @classmethod
     def keys(cls) -> dict[str, Key]:
-        """The table's file keys ("table.key" -> Key), declared fields then EXTRA_KEYS."""
-        out = {f"{cls.TABLE}.{d.toml}": d.key for _, d in cls.declared() if d.toml is not None}
-        out.update({f"{cls.TABLE}.{k}": v for k, v in cls.EXTRA_KEYS.items()})
+        """The file keys ("table.key" -> Key), declared fields then EXTRA_KEYS."""
+        out = {cls._full(d.toml): d.key for _, d in cls.declared() if d.toml is not None}
+        out.update({cls._full(k): v for k, v in cls.EXTRA_KEYS.items()})
         return out
 
     @classmethod
     def key_names(cls) -> set[str]:
-        """The TOML key names the table accepts."""
-        return {name[len(cls.TABLE) + 1 :] for name in cls.keys()}
+        """The TOML key names of the class's own table."""
+        prefix = f"{cls.TABLE}."
+        return {name[len(prefix) :] for name in cls.keys() if name.startswith(prefix)}
 
     @classmethod
     def dispersible(cls) -> dict[str, int | None]:
         """Dispersible keys ("table.key" -> None for a number, n for a vector of n)."""
         return {
-            f"{cls.TABLE}.{d.toml}": (d.key.n if d.key.kind == "vector" else None)
+            cls._full(d.toml): (d.key.n if d.key.kind == "vector" else None)
             for _, d in cls.declared()
             if d.dispersible
         }
@@ -304,16 +373,31 @@ class Settings:
         """The settings of a TOML table: the keys it sets, the field defaults for the others,
         `given` for fields the caller derived. Unknown keys and bad values are InputErrors
         naming the file and the key."""
-        table.unknown_keys(cls.key_names())
+        return cls.read_tables({cls.TABLE: table}, **given)
+
+    @classmethod
+    def read_tables(cls, tables: dict[str, TomlReader], **given: Any) -> Any:
+        """As `read`, for settings whose keys lie in several tables (table name -> table,
+        e.g. a design file's [design], [space] and [objective])."""
+        names = cls.keys()
+        for tname, table in tables.items():
+            table.unknown_keys({n[len(tname) + 1 :] for n in names if n.startswith(tname + ".")})
         vals = dict(given)
         for f, d in cls.declared():
-            if d.toml is None or f.name in vals or not table.has(d.toml):
+            if d.toml is None or f.name in vals:
                 continue
-            name = f"{cls.TABLE}.{d.toml}"
+            name = cls._full(d.toml)
+            tname, key = name.rsplit(".", 1)
+            table = tables.get(tname)
+            if table is None or not table.has(key):
+                continue
             if d.reader is not None:
-                vals[f.name] = d.reader(table, d.toml)
+                vals[f.name] = d.reader(table, key)
                 continue
-            v = table.key({name: d.key}, name)
+            try:
+                v = table.key({name: d.key}, name)
+            except InputError as exc:
+                raise InputError(f"{exc}{d.hint}") from None
             if d.key.kind == "vector":
                 v = tuple(float(x) * d.to_si for x in v)
             elif d.key.kind == "number":
@@ -322,7 +406,7 @@ class Settings:
         try:
             return cls(**vals)
         except InputError as exc:
-            raise InputError(f"{table.fname}: {exc}") from None
+            raise InputError(f"{next(iter(tables.values())).fname}: {exc}") from None
 
     def toml_value(self, key: str) -> Any:
         """The value of file key `key` (no table prefix) in the key's unit: the read-back of a

@@ -278,9 +278,9 @@ def test_ocp_threads_is_an_option(tmp_path, monkeypatch):
     """Defect 7c: the OCP mapped its intervals over exactly 2 threads, whatever the machine."""
     import radopt.ocp.transcription as tr
 
-    assert ideal_slew(tmp_path).threads == 1
+    assert ideal_slew(tmp_path).grid.threads == 1
     p = ideal_slew(tmp_path, grid="threads = 3")
-    assert p.threads == 3
+    assert p.grid.workers == 3
     seen = []
     real = tr.interval_function
 
@@ -317,10 +317,10 @@ def test_thermal_lag_comes_from_the_spacecraft():
     lag, lag2 = time_guess_s(p), time_guess_s(thick)
     assert lag2 > lag + 30.0
     # the lag of the default spacecraft stays near the 120 s the docs' numbers were taken with
-    rigid = time_guess_s(dataclasses.replace(p, thermal_lag_s=0.0))
+    rigid = time_guess_s(p.with_(thermal_lag_s=0.0))
     assert lag - rigid == pytest.approx(120.0, abs=1.0)
     # and [grid] thermal_lag_s sets it by hand
-    assert time_guess_s(dataclasses.replace(p, thermal_lag_s=30.0)) == pytest.approx(rigid + 30)
+    assert time_guess_s(p.with_(thermal_lag_s=30.0)) == pytest.approx(rigid + 30)
 
 
 # --- 8 -------------------------------------------------------------------------------------------

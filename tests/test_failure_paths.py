@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from radopt.cli import main
-from radopt.errors import PlantError
+from radopt.errors import InputError, PlantError
 from radopt.spacecraft.loader import DEFAULT_SPACECRAFT, PROBLEMS_DIR
 
 HOLD = PROBLEMS_DIR / "hold_srp.toml"
@@ -32,9 +32,15 @@ def _short_hold(duration_s=3.0, **replace):
 
 
 def _absurd_disturbance():
+    """A 1e300 N m disturbance torque: past the declared range (Disturbances refuses it from
+    a file or from code), set behind the check to reach the plant's own failure path."""
     from radopt.scenario import Disturbances
 
-    return Disturbances(torque_const_Nm=np.array([1e300, 0.0, 0.0]))
+    with pytest.raises(InputError, match=r"disturbances.torque_const_Nm: each component"):
+        Disturbances(torque_const_Nm=(1e300, 0.0, 0.0))
+    d = Disturbances()
+    object.__setattr__(d, "torque_const_Nm", np.array([1e300, 0.0, 0.0]))
+    return d
 
 
 # --- 1: the plant never fails silently ---------------------------------------------------------

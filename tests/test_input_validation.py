@@ -121,7 +121,7 @@ def test_fractional_ocp_intervals_is_an_error(tmp_path):
     f = edited(tmp_path, "slew_90deg", "intervals = 30", "intervals = 2.9")
     expect_error(f, "grid.intervals", "whole number", "2.9")
     f = edited(tmp_path, "slew_90deg", "intervals = 30", "intervals = 30.0")
-    assert load_any(f).intervals == 30  # exactly integral: accepted
+    assert load_any(f).grid.intervals == 30  # exactly integral: accepted
 
 
 @pytest.mark.parametrize(

@@ -48,8 +48,8 @@ def test_w0_thermal_lag_and_file_print_level_reach_the_problem(tmp_path):
         ("[solver]", "[solver]\nfile_print_level = 3"),
     )
     assert p.w0_radps.tolist() == [1e-4, 0.0, 0.0]
-    assert p.thermal_lag_s == 77.0
-    assert p.solver_options["file_print_level"] == 3
+    assert p.grid.thermal_lag_s == 77.0
+    assert p.solver.options["file_print_level"] == 3
 
 
 def test_srp_pressure_reaches_the_model_parameters():

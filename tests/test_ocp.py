@@ -88,12 +88,12 @@ def test_min_energy_matches_closed_form_and_ordering(tmp_path):
     p = ideal(tmp_path, objective="min_energy", extra=f"final_time_s = {T}")
     res = solve_ocp(p)
     assert res.outcome == "solved"
-    h = T / p.intervals
+    h = T / p.grid.intervals
     energy = float(np.sum(res.u[:, 2] ** 2) * h)
     assert energy == pytest.approx(12 * (np.pi / 2) ** 2 * JZ**2 / T**3, rel=0.01)
     # the time-optimal plan spends more: tau_max^2 T* > 12 theta^2 J^2 / T^3
     t_opt = solve_ocp(ideal(tmp_path))
-    e_time = float(np.sum(t_opt.u[:, 2] ** 2) * t_opt.final_time_s / p.intervals)
+    e_time = float(np.sum(t_opt.u[:, 2] ** 2) * t_opt.final_time_s / p.grid.intervals)
     assert e_time > energy
     assert res.resim.final_attitude_error_arcsec < 5.0
 
@@ -164,7 +164,7 @@ def test_thermal_slew_resimulation_holds_limits():
     # the shipped 90 deg slew; CI runs it on a coarse grid (short form)
     p = load_ocp(PROBLEMS_DIR / "slew_90deg.toml")
     if SHORT:
-        p = dataclasses.replace(p, intervals=12, substeps=2)
+        p = p.with_(intervals=12, substeps=2)
     res = solve_ocp(p)
     assert res.outcome == "solved"
     r = res.resim
@@ -217,7 +217,7 @@ def test_a_quiescent_pair_stays_quiescent_with_the_currents_off():
 @pytest.mark.slow
 def test_thermal_energy_vs_time_ordering():
     p = load_ocp(PROBLEMS_DIR / "spinup_1rpm.toml")
-    p = dataclasses.replace(p, intervals=10 if SHORT else 30, substeps=2 if SHORT else 3)
+    p = p.with_(intervals=10 if SHORT else 30, substeps=2 if SHORT else 3)
     t_opt = solve_ocp(p)
     assert t_opt.outcome == "solved"
     e_prob = dataclasses.replace(p, objective="min_energy", final_time_s=1.3 * t_opt.final_time_s)
@@ -257,11 +257,11 @@ def solve_from_random_start(p, seed=1):
     from radopt.ocp.transcription import build, eigenaxis_guess, time_guess_s
 
     T0 = time_guess_s(p)
-    X, U = eigenaxis_guess(p, T0, p.intervals)
+    X, U = eigenaxis_guess(p, T0, p.grid.intervals)
     lay = p.model.layout
     rng = np.random.default_rng(seed)
     w_ref = 2 * p.rotation_angle_rad / T0
-    for k in range(1, p.intervals):
+    for k in range(1, p.grid.intervals):
         X[k, lay.q] = quat_multiply(X[k, lay.q], quat_from_axis_angle(rng.normal(size=3), 0.2))
         X[k, lay.w] += 0.2 * w_ref * rng.normal(size=3)
     tr = build(p, T0, guess=(X, U))
@@ -312,7 +312,7 @@ def test_thermal_180deg_x_slew_finds_the_non_eigenaxis_optimum():
         p, q_target=quat_multiply(p.q0, quat_from_axis_angle([1.0, 0.0, 0.0], ang))
     )
     if SHORT:
-        p = dataclasses.replace(p, intervals=12, substeps=2)
+        p = p.with_(intervals=12, substeps=2)
     res = solve_ocp(p)
     assert res.outcome == "solved"
     assert 185.0 < res.final_time_s < (203.0 if SHORT else 215.0), res.final_time_s

@@ -6,7 +6,6 @@ both routes on a short ideal-actuator problem (compiled: a small library, ~1 s t
 fallback without a compiler and the switches that select the reference route.
 """
 
-import dataclasses
 import json
 
 import casadi as ca
@@ -83,7 +82,7 @@ def _compare_with_casadi(p, compiled: bool, quiescent: bool = True):
 def test_thermal_split_derivatives_equal_casadi():
     # the split (rigid body | pair-separable vanes, through the stage torques) is exact
     p = load_ocp(PROBLEMS_DIR / "slew_90deg.toml")
-    p = dataclasses.replace(p, intervals=4, substeps=1)
+    p = p.with_(intervals=4, substeps=1)
     d, eJ, eH = _compare_with_casadi(p, compiled=False, quiescent=False)
     assert d.route == "thermal split" and not d.compiled
     assert eJ < 1e-12 and eH < 1e-12, (eJ, eH)
@@ -130,9 +129,9 @@ def test_no_compiler_falls_back_to_interpreted_derivatives(tmp_path, monkeypatch
 
 def test_problem_key_and_cli_flag_select_the_uncompiled_route(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("RADOPT_CACHE", str(tmp_path / "cache"))
-    assert ideal(tmp_path).compiled is True
+    assert ideal(tmp_path).solver.compiled is True
     p = ideal(tmp_path, solver="compiled = false")
-    assert p.compiled is False and "compiled" not in p.solver_options  # not an IPOPT option
+    assert p.solver.compiled is False and "compiled" not in p.solver.options  # not an IPOPT option
     assert solve_ocp(p).derivatives == "casadi"
     with pytest.raises(InputError, match=r"ideal_multiple_shooting\.toml.*compiled.*'yes'"):
         ideal(tmp_path, solver='compiled = "yes"')

@@ -5,7 +5,6 @@ units, the documented thermal time constants and SRP torque, the mpc progress ba
 from __future__ import annotations
 
 import csv
-import dataclasses
 import json
 import os
 import re
@@ -205,9 +204,7 @@ def test_solve_plan_csv_carries_units_and_is_a_schedule(tmp_path):
     from radopt.ocp import load_ocp, solve_ocp, write_outputs
 
     p = load_ocp(PROBLEMS_DIR / "slew_90deg.toml")
-    p = dataclasses.replace(
-        p, model=AttitudeModel(p.spacecraft, actuator="ideal", srp=False), intervals=10
-    )
+    p = p.with_(model=AttitudeModel(p.spacecraft, actuator="ideal", srp=False), intervals=10)
     res = solve_ocp(p)
     write_outputs(p, res, tmp_path)
     cols, rows = _read_csv(tmp_path / "plan_controls.csv")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.util
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -303,3 +304,205 @@ def test_gyro_vectors_take_one_number_for_three():
     assert g.scale_factor_error == (0.0, 0.0, 0.0) and g.bias_initial_radps == (1e-4,) * 3
     with pytest.raises(InputError, match="sensors.gyro.scale_factor_error: expected 3 numbers"):
         GyroConfig(scale_factor_error=True)
+
+
+# --- every other file: a setting built in code fails as the file's key does -------------------
+
+
+def _spacecraft():
+    from radopt.spacecraft.loader import load_spacecraft
+
+    return load_spacecraft()
+
+
+def _ocp():
+    from radopt.ocp import load_ocp
+
+    return load_ocp("slew_90deg")
+
+
+def _design():
+    from radopt.design.problem import load_design
+
+    return load_design("design_3u")
+
+
+def _campaign():
+    return load_campaign("campaign_hold")
+
+
+def _scenario():
+    return load_scenario(HOLD, duration_s=10.0)
+
+
+def _open_loop():
+    from radopt.dynamics.open_loop import load_open_loop
+
+    return load_open_loop("open_loop_step")
+
+
+_INDEX_REQUIREMENT = {"index": "RPE", "max_arcsec": 5.0}
+_OWN_TED = {
+    "name": "own",
+    "seebeck_V_per_K": 6e-3,
+    "resistance_ohm": 0.5,
+    "conductance_W_per_K": 0.03,
+    "current_max_A": 2.0,
+    "voltage_max_V": 2.0,
+    "mass_kg": 1e-3,
+    "side_m": 5e-3,
+}
+
+
+def _file_cases():
+    """(settings class, the code's base instance, file name, load, where the key sits in the
+    file's data: a function of the key giving the path of tables and indices)."""
+    from radopt.campaign.spec import CampaignSpec, Dispersion, Requirement
+    from radopt.design.problem import DesignProblem
+    from radopt.design.teds import CATALOGUE, TedModule
+    from radopt.dynamics.open_loop import OpenLoopProblem
+    from radopt.mpc.scenario import MpcScenario, Phase
+    from radopt.ocp.problem import GridSettings, OcpLimits, OcpProblem, SolverSettings
+    from radopt.physics.ted import TedParams
+    from radopt.scenario import Disturbances, Initial, Mismatch
+    from radopt.spacecraft.model import Limits, Spacecraft, Surface, Vane
+
+    def dotted(name):
+        return name.split(".")
+
+    def on_actuator(name):
+        return ["actuators", 0, *name.split(".")]
+
+    return [
+        (Spacecraft, lambda: _spacecraft(), "cubesat_3u.toml", _spacecraft, dotted),
+        (Surface, lambda: _spacecraft().surface, "cubesat_3u.toml", _spacecraft, dotted),
+        (Limits, lambda: _spacecraft().limits, "cubesat_3u.toml", _spacecraft, dotted),
+        (Vane, lambda: _spacecraft().pairs[0].vane, "cubesat_3u.toml", _spacecraft, on_actuator),
+        (
+            TedParams,
+            lambda: _spacecraft().pairs[0].ted,
+            "cubesat_3u.toml",
+            _spacecraft,
+            on_actuator,
+        ),
+        (OcpProblem, _ocp, "slew_90deg.toml", _ocp, dotted),
+        (OcpLimits, lambda: _ocp().limits, "slew_90deg.toml", _ocp, dotted),
+        (GridSettings, lambda: _ocp().grid, "slew_90deg.toml", _ocp, dotted),
+        (SolverSettings, lambda: _ocp().solver, "slew_90deg.toml", _ocp, dotted),
+        (Disturbances, lambda: _ocp().disturbances, "slew_90deg.toml", _ocp, dotted),
+        (DesignProblem, _design, "design_3u.toml", _design, dotted),
+        (
+            TedModule,
+            lambda: CATALOGUE["QC-17-1.0-2.5"],
+            "design_3u.toml",
+            _design,
+            lambda name: ["teds", 0, name.split(".")[1]],
+        ),
+        (CampaignSpec, _campaign, "campaign_hold.toml", _campaign, dotted),
+        (
+            Dispersion,
+            lambda: _campaign().dispersions[0],
+            "campaign_hold.toml",
+            _campaign,
+            lambda name: ["dispersions", 0, name.split(".")[1]],
+        ),
+        (
+            Requirement,
+            lambda: Requirement(index="RPE", window_s=10.0, max_arcsec=5.0),
+            "campaign_hold.toml",
+            _campaign,
+            lambda name: ["requirements", -1, name.split(".")[1]],
+        ),
+        (MpcScenario, _scenario, "hold_srp.toml", _scenario, dotted),
+        (
+            Phase,
+            lambda: _scenario().phases[0],
+            "hold_srp.toml",
+            _scenario,
+            lambda name: ["phases", 0, name.split(".")[1]],
+        ),
+        (Mismatch, Mismatch, "hold_srp.toml", _scenario, dotted),
+        (Initial, Initial, "hold_srp.toml", _scenario, dotted),
+        (OpenLoopProblem, _open_loop, "open_loop_step.toml", _open_loop, dotted),
+    ]
+
+
+def _bounded_settings_of_every_file():
+    out = []
+    for cls, base, fname, load, where in _file_cases():
+        for f, d in cls.declared():
+            if d.toml is not None and d.key.kind in ("number", "integer", "vector"):
+                if _past_the_edge(d.key) is not None:
+                    out.append(
+                        pytest.param(
+                            cls, base, fname, load, where, f.name, d, id=cls.name_of(f.name)
+                        )
+                    )
+    return out
+
+
+def _metric_keys():
+    return {"requirements.max", "requirements.quantile"}
+
+
+@pytest.mark.parametrize(
+    "cls, base, fname, load, where, field, decl", _bounded_settings_of_every_file()
+)
+def test_every_file_setting_out_of_range_fails_in_code_as_in_its_file(
+    monkeypatch, cls, base, fname, load, where, field, decl
+):
+    """Spacecraft, OCP, design, campaign, scenario and open-loop files alike: each bounded
+    setting past its edge, once in the file and once on an object built in code, gives the
+    same reason naming the same key (the file's message adds the file and the table's place,
+    e.g. actuators[0].vane.length_m for the code's vane.length_m)."""
+    import radopt.campaign.spec as spec_mod
+    import radopt.scenario as scenario_mod
+    import radopt.spacecraft.loader as loader_mod
+    from radopt.config import read_toml as real_read_toml
+
+    name = cls.name_of(field)
+    edge = _past_the_edge(decl.key)
+    bad = [edge] * decl.key.n if decl.key.kind == "vector" else edge
+    path = where(name)
+    if name in _metric_keys():  # the shipped campaign's last requirement is a metric one
+        path = ["requirements", 0, path[-1]]
+
+    def read(p, what="file"):
+        data, got = real_read_toml(p, what)
+        if got == fname:
+            if path[0] == "requirements" and path[1] == -1:
+                data["requirements"].append(dict(_INDEX_REQUIREMENT))
+            if path[0] == "teds":
+                data["teds"] = [dict(_OWN_TED)]
+            node = data
+            for part in path[:-1]:
+                node = node.setdefault(part, {}) if isinstance(part, str) else node[part]
+            node[path[-1]] = bad
+        return data, got
+
+    for mod in (scenario_mod, spec_mod, loader_mod):
+        monkeypatch.setattr(mod, "read_toml", read)
+    K._base.cache_clear()
+    with pytest.raises(InputError) as file_err:
+        load()
+    monkeypatch.undo()
+    K._base.cache_clear()
+    obj = base()
+    si = (
+        tuple(v * decl.to_si for v in bad)
+        if decl.key.kind == "vector"
+        else (bad * decl.to_si if decl.key.kind == "number" else bad)
+    )
+    with pytest.raises(InputError) as code_err:
+        dataclasses.replace(obj, **{field: si})
+    f_msg, c_msg = str(file_err.value), str(code_err.value)
+    assert c_msg.startswith(f"{name}: ")
+    f_key, f_rest = f_msg.split(": ", 2)[1:]
+    assert re.sub(r"\[-?\d+\]", "", f_key).endswith(name), (f_msg, c_msg)
+    c_rest = c_msg.split(": ", 1)[1]
+    # the same reason; the value may differ in its last digit after a unit round trip
+    assert f_rest.split(", got ")[0] == c_rest.split(", got ")[0], (f_msg, c_msg)
+    f_got, c_got = f_rest.split(", got ")[1], c_rest.split(", got ")[1]
+    assert f_got.partition(":")[2] == c_got.partition(":")[2]  # a hint after the value too
+    if decl.key.kind != "vector":
+        assert float(c_got.split(":")[0]) == pytest.approx(float(bad), rel=1e-12)

@@ -367,7 +367,7 @@ def test_inner_loop_power_guard_reaches_the_limit(sc, mixed):
     dT_meas = Ta - Tb
     dT_cmd = 5.0 * sign  # far beyond what 0.05 W can hold on 24 pairs
     # unguarded (P_max out of reach): the currents saturate near 0.2 A, power ~ 24 * 0.044 W
-    big = dataclasses.replace(sc, limits=dataclasses.replace(sc.limits, power_max_W=1e3))
+    big = dataclasses.replace(sc, limits=dataclasses.replace(sc.limits, power_max_W=100.0))
     i_free = InnerLoop(big, 1.0).command(dT_cmd, dT_meas, Ta, Tb)
     assert true_pair_power(S, R, i_free, Ta, Tb, T_s) > 5 * P_max
     i = InnerLoop(sc, 1.0).command(dT_cmd, dT_meas, Ta, Tb)

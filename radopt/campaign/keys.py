@@ -1,8 +1,9 @@
 """The keys a campaign may disperse, and the checks that a dispersion acts in its scenario.
 
 A leaf of the campaign package: spec (reading a campaign file), draws and apply use it, and
-it imports none of them. The world's keys read by the scenario loader are listed here
-(DISPERSIBLE); the sensors', the controllers' and the control filter's come from their
+it imports none of them. The world's keys come from their declarations (the plant mismatch,
+the disturbances and the initial rate: radopt.scenario) or are listed here (DISPERSIBLE); the
+sensors', the controllers' and the control filter's come from their
 settings declarations (radopt.settings), so a setting declared there is dispersible with no
 edit here.
 """
@@ -15,6 +16,7 @@ from typing import TYPE_CHECKING
 from radopt.errors import InputError
 from radopt.mpc.registry import readers_of
 from radopt.mpc.scenario import load_scenario, settings_tables
+from radopt.scenario import Disturbances, Initial, Mismatch
 
 if TYPE_CHECKING:
     from radopt.campaign.spec import CampaignSpec
@@ -24,18 +26,10 @@ INITIAL_ERRORS = ("initial.attitude_error_deg", "initial.rate_error_radps")
 _TRUTH_SENSOR_KEYS = {"sensors.attitude_noise_arcsec": None, "sensors.rate_noise_radps": None}
 
 DISPERSIBLE: dict[str, int | None | str] = {
-    "mismatch.force_gain": None,
-    "mismatch.inertia_scale": 3,
-    "mismatch.alpha_scale": None,
-    "mismatch.gap_conductance_scale": None,
-    "mismatch.ted_conductance_scale": None,
-    "mismatch.sink_temperature_offset_K": None,
-    "disturbances.sun_I": 3,
-    "disturbances.srp_pressure_N_per_m2": None,
-    "disturbances.torque_const_Nm": 3,
-    "disturbances.altitude_m": None,
+    **Mismatch.dispersible(),
+    **Disturbances.dispersible(),
     "problem.command_latency_s": None,
-    "initial.w_radps": 3,
+    **Initial.dispersible(),
     "initial.attitude_error_deg": None,
     "initial.rate_error_radps": None,
     "failures": "list",

@@ -13,7 +13,7 @@ import json
 import math
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from radopt.campaign.keys import check_dispersions
 from radopt.campaign.metrics import DEFAULT_SAMPLES, METRICS, sample_column
@@ -21,154 +21,176 @@ from radopt.config import Key, TomlReader, read_toml
 from radopt.errors import InputError
 from radopt.mpc.registry import CONTROLLERS
 from radopt.problems import resolve_problem
+from radopt.settings import REQUIRED, Settings, optional_number, setting
 
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal", "lognormal", "choice")
 RUNS_MAX = 1_000_000
 
-KEYS: dict[str, Key] = {
-    "campaign.scenario": Key(
-        "string", "closed-loop scenario: a path (relative to the campaign file) or a shipped name"
-    ),
-    "campaign.controller": Key(
-        "choice", "controller flown in every run", default="full", options=CONTROLLERS
-    ),
-    "campaign.runs": Key("integer", "number of runs", "", 1, RUNS_MAX, 100, ceiling=True),
-    "campaign.seed": Key(
-        "integer",
-        "root of the random streams: run i draws from SeedSequence(seed, spawn_key=(i, ...))",
-        "",
-        0,
-        2**63 - 1,
-        0,
-    ),
-    "campaign.duration_s": Key(
-        "number",
-        "length of every run (at most the scenario's duration_s)",
-        "s",
-        0.0,
-        1e6,
-        doc_default="the scenario's",
-        lo_open=True,
-    ),
-    "campaign.keep_worst": Key(
-        "integer",
-        "runs re-flown with full logs and plots at the end, worst first by the first "
-        "requirement's metric",
-        "",
-        0,
-        100,
-        3,
-    ),
-    "campaign.estimator": Key(
-        "choice",
-        "override of the scenario's [estimator] type",
-        doc_default="the scenario's",
-        options=("mekf", "truth"),
-    ),
-    "dispersions.key": Key("string", "dotted scenario key (docs/montecarlo.md lists them)"),
-    "dispersions.dist": Key("choice", "distribution", default="normal", options=DISTRIBUTIONS),
-    "dispersions.mean": Key(
-        "number",
-        "normal, lognormal: mean of the value; truncnormal: mean of the parent normal",
-        "key's",
-        -1e12,
-        1e12,
-    ),
-    "dispersions.sigma": Key(
-        "number",
-        "normal, lognormal: standard deviation of the value; truncnormal: of the parent normal",
-        "key's",
-        0.0,
-        1e12,
-    ),
-    "dispersions.low": Key("number", "uniform, truncnormal: lower bound", "key's", -1e12, 1e12),
-    "dispersions.high": Key("number", "uniform, truncnormal: upper bound", "key's", -1e12, 1e12),
-    "dispersions.values": Key("table", "choice: the values to pick from (any TOML values)"),
-    "dispersions.weights": Key(
-        "table", "choice: relative weights of the values (>= 0, not all 0)", doc_default="equal"
-    ),
-    "dispersions.per_component": Key(
-        "boolean",
-        "vector keys: one draw per component (true) or one draw for all components",
-        default=True,
-    ),
-    "requirements.metric": Key(
-        "string", "run metric (docs/montecarlo.md lists them); or give index", doc_default="-"
-    ),
-    "requirements.index": Key(
-        "choice",
-        "pointing index (radopt.pointing) instead of a metric",
-        default="APE",
-        doc_default="-",
-        options=("APE", "MPE", "RPE", "PDE", "AKE", "MKE", "RKE", "KDE"),
-    ),
-    "requirements.axis": Key(
-        "choice", "index: the axis scored", default="los", options=("los", "roll", "total")
-    ),
-    "requirements.window_s": Key(
-        "number",
-        "index: window of MPE, RPE, PDE (and MKE, RKE, KDE)",
-        "s",
-        0.0,
-        1e5,
-        10.0,
-        lo_open=True,
-    ),
-    "requirements.max_arcsec": Key(
-        "number", "index: largest acceptable value", "arcsec", 0.0, 1e9, lo_open=False
-    ),
-    "requirements.level": Key("number", "index: confidence level", "1", 0.5, 0.999999, 0.9973),
-    "requirements.interpretation": Key(
-        "choice",
-        "index: statistical interpretation over the runs (ECSS-E-HB-60-10A)",
-        default="mixed",
-        options=("temporal", "ensemble", "mixed"),
-    ),
-    "requirements.max": Key("number", "largest acceptable value", "metric's", -1e300, 1e300),
-    "requirements.quantile": Key(
-        "number",
-        "share of runs that must meet it (0.997: 3 sigma)",
-        "1",
-        0.0,
-        1.0,
-        0.997,
-        lo_open=True,
-    ),
+_INDICES = ("APE", "MPE", "RPE", "PDE", "AKE", "MKE", "RKE", "KDE")
+_WINDOWED = ("MPE", "RPE", "PDE", "MKE", "RKE", "KDE")
+
+_PARAMS = {
+    "normal": ("mean", "sigma"),
+    "lognormal": ("mean", "sigma"),
+    "uniform": ("low", "high"),
+    "truncnormal": ("mean", "sigma", "low", "high"),
+    "choice": ("values",),
 }
-"""Every key of a campaign file (docs/keys.md)."""
+"""The parameters each distribution takes."""
+
+
+def _key_value(meaning: str, lo: float = -1e12, **kw: Any) -> Any:
+    """An optional number of a dispersion, in the dispersed key's unit."""
+    return setting(None, meaning, "key's", lo=lo, hi=1e12, kind="number", optional=True, **kw)
 
 
 @dataclass(frozen=True)
-class Dispersion:
-    """One dispersed key: its distribution and parameters (SI, in the key's own unit)."""
+class Dispersion(Settings):
+    """One dispersed key: its distribution and parameters (SI, in the key's own unit).
 
-    key: str
-    dist: str
-    mean: float | None = None
-    sigma: float | None = None
-    low: float | None = None
-    high: float | None = None
+    A [[dispersions]] table; the parameters are those its dist takes (_PARAMS), checked on
+    construction from a file or from code alike.
+    """
+
+    TABLE: ClassVar[str] = "dispersions"
+    DISPERSIBLE: ClassVar[bool] = False
+    EXTRA_KEYS: ClassVar[dict[str, Key]] = {
+        "values": Key("table", "choice: the values to pick from (any TOML values)"),
+        "weights": Key(
+            "table", "choice: relative weights of the values (>= 0, not all 0)", doc_default="equal"
+        ),
+    }
+
+    key: str = setting(
+        REQUIRED, "dotted scenario key (docs/montecarlo.md lists them)", kind="string"
+    )
+    dist: str = setting("normal", "distribution", options=DISTRIBUTIONS)
+    mean: float | None = _key_value(
+        "normal, lognormal: mean of the value; truncnormal: mean of the parent normal",
+        doc_default="required",
+    )
+    sigma: float | None = _key_value(
+        "normal, lognormal: standard deviation of the value; truncnormal: of the parent normal",
+        lo=0.0,
+        doc_default="required",
+    )
+    low: float | None = _key_value("uniform, truncnormal: lower bound", doc_default="required")
+    high: float | None = _key_value("uniform, truncnormal: upper bound", doc_default="required")
     values: tuple = ()
     weights: tuple[float, ...] | None = None
-    per_component: bool = True
+    per_component: bool = setting(
+        True, "vector keys: one draw per component (true) or one draw for all components"
+    )
+
+    def check(self) -> None:
+        need = _PARAMS[self.dist]
+        for name in ("mean", "sigma", "low", "high"):
+            given = getattr(self, name) is not None
+            if given and name not in need:
+                raise InputError(
+                    f"dispersions.{name}: is not a parameter of dist = {self.dist!r} (it takes "
+                    f"{', '.join(need)})"
+                )
+            if not given and name in need:
+                raise InputError(
+                    f"dispersions.{name}: missing: dist = {self.dist!r} needs {', '.join(need)}"
+                )
+        # every parameter the dist needs is given (above): NaN stands for the others here
+        low, high, sigma, mean = (
+            math.nan if v is None else v for v in (self.low, self.high, self.sigma, self.mean)
+        )
+        if self.dist in ("uniform", "truncnormal") and not low < high:
+            raise InputError(f"dispersions.high: must be > low = {self.low!r}, got {self.high!r}")
+        if self.dist == "truncnormal" and not sigma > 0:
+            raise InputError(f"dispersions.sigma: must be > 0 for truncnormal, got {self.sigma!r}")
+        if self.dist == "lognormal" and not mean > 0:
+            raise InputError(
+                f"dispersions.mean: must be > 0 for lognormal (a positive quantity), got "
+                f"{self.mean!r}"
+            )
+        if self.dist == "choice":
+            if not self.values:
+                raise InputError("dispersions.values: missing: dist = 'choice' needs values")
+            if self.weights is not None:
+                w = list(self.weights)
+                if len(w) != len(self.values):
+                    raise InputError(f"dispersions.weights: expected {len(self.values)} numbers")
+                if any(x < 0 for x in w) or not sum(w) > 0:
+                    raise InputError(f"dispersions.weights: must be >= 0 and not all 0, got {w}")
+        elif self.values or self.weights is not None:
+            raise InputError(
+                f"dispersions.values: is not a parameter of dist = {self.dist!r} (it takes "
+                f"{', '.join(need)})"
+            )
 
 
 @dataclass(frozen=True)
-class Requirement:
+class Requirement(Settings):
     """A run metric: quantile of the runs must have metric <= max. Or a pointing index
     (index set, radopt.pointing): the index of `axis` (over window_s for MPE/RPE/PDE and
     their knowledge forms) at confidence `level` under `interpretation` (temporal, ensemble
     or mixed, ECSS-E-HB-60-10A) must be <= max_arcsec."""
 
-    metric: str | None = None
-    max: float | None = None
-    quantile: float = 0.997
-    index: str | None = None
-    axis: str = "los"
-    window_s: float | None = None
-    max_arcsec: float | None = None
-    level: float = 0.9973
-    interpretation: str = "mixed"
+    TABLE: ClassVar[str] = "requirements"
+    DISPERSIBLE: ClassVar[bool] = False
+
+    metric: str | None = setting(
+        None,
+        "run metric (docs/montecarlo.md lists them); or give index",
+        kind="string",
+        optional=True,
+        doc_default="-",
+    )
+    max: float | None = optional_number(
+        "largest acceptable value",
+        "metric's",
+        lo=-1e300,
+        hi=1e300,
+        doc_default="required",
+    )
+    quantile: float = setting(
+        0.997, "share of runs that must meet it (0.997: 3 sigma)", "1", lo=0.0, hi=1.0, lo_open=True
+    )
+    index: str | None = setting(
+        None,
+        "pointing index (radopt.pointing) instead of a metric",
+        kind="choice",
+        options=_INDICES,
+        optional=True,
+        doc_default="-",
+    )
+    axis: str = setting("los", "index: the axis scored", options=("los", "roll", "total"))
+    window_s: float | None = optional_number(
+        "index: window of MPE, RPE, PDE (and MKE, RKE, KDE)",
+        "s",
+        lo=0.0,
+        hi=1e5,
+        lo_open=True,
+        doc_default="10",
+    )
+    max_arcsec: float | None = optional_number(
+        "index: largest acceptable value",
+        "arcsec",
+        lo=0.0,
+        hi=1e9,
+        doc_default="required",
+    )
+    level: float = setting(0.9973, "index: confidence level", "1", lo=0.5, hi=0.999999)
+    interpretation: str = setting(
+        "mixed",
+        "index: statistical interpretation over the runs (ECSS-E-HB-60-10A)",
+        options=("temporal", "ensemble", "mixed"),
+    )
+
+    def check(self) -> None:
+        if self.metric is not None and self.metric not in METRICS:
+            raise InputError(
+                f"requirements.metric: unknown metric {self.metric!r}; one of {', '.join(METRICS)}"
+            )
+        if self.index in ("APE", "AKE") and self.window_s is not None:
+            raise InputError(
+                f"requirements.window_s: {self.index} has no window (it is instantaneous)"
+            )
 
     @property
     def series(self) -> tuple[str, str, float | None]:
@@ -188,18 +210,54 @@ class Requirement:
 
 
 @dataclass(frozen=True)
-class CampaignSpec:
-    """A campaign: scenario file, controller, runs, root seed, dispersions, requirements."""
+class CampaignSpec(Settings):
+    """A campaign: scenario file, controller, runs, root seed, dispersions, requirements.
 
-    scenario: str  # resolved path of the scenario file
-    controller: str = "full"
-    runs: int = 100
-    seed: int = 0
-    duration_s: float | None = None
+    The [campaign] keys are declared on their fields (checked from a file or from code)."""
+
+    TABLE: ClassVar[str] = "campaign"
+    DISPERSIBLE: ClassVar[bool] = False
+
+    scenario: str = setting(  # resolved path of the scenario file
+        REQUIRED,
+        "closed-loop scenario: a path (relative to the campaign file) or a shipped name",
+        kind="string",
+    )
+    controller: str = setting("full", "controller flown in every run", options=CONTROLLERS)
+    runs: int = setting(100, "number of runs", "", lo=1, hi=RUNS_MAX, ceiling=True)
+    seed: int = setting(
+        0,
+        "root of the random streams: run i draws from SeedSequence(seed, spawn_key=(i, ...))",
+        "",
+        lo=0,
+        hi=2**63 - 1,
+    )
+    duration_s: float | None = optional_number(
+        "length of every run (at most the scenario's duration_s)",
+        "s",
+        lo=0.0,
+        hi=1e6,
+        lo_open=True,
+        doc_default="the scenario's",
+    )
     dispersions: tuple[Dispersion, ...] = ()
     requirements: tuple[Requirement, ...] = ()
-    keep_worst: int = 3
-    estimator: str | None = None
+    keep_worst: int = setting(
+        3,
+        "runs re-flown with full logs and plots at the end, worst first by the first "
+        "requirement's metric",
+        "",
+        lo=0,
+        hi=100,
+    )
+    estimator: str | None = setting(
+        None,
+        "override of the scenario's [estimator] type",
+        kind="choice",
+        options=("mekf", "truth"),
+        optional=True,
+        doc_default="the scenario's",
+    )
     name: str = "campaign"
     source: str = ""  # the campaign file, for messages
     input_files: tuple[str, ...] = field(default_factory=tuple)
@@ -292,55 +350,43 @@ def thaw(v: Any) -> Any:
     return v
 
 
-_PARAMS = {
-    "normal": ("mean", "sigma"),
-    "lognormal": ("mean", "sigma"),
-    "uniform": ("low", "high"),
-    "truncnormal": ("mean", "sigma", "low", "high"),
-    "choice": ("values",),
-}
+KEYS: dict[str, Key] = {**CampaignSpec.keys(), **Dispersion.keys(), **Requirement.keys()}
+"""Every key of a campaign file (docs/keys.md): those CampaignSpec, Dispersion and
+Requirement declare."""
+
+
+def _at(r: TomlReader, exc: InputError) -> InputError:
+    """A settings object's error ("dispersions.high: ...") at the table it was read from
+    ("c.toml: dispersions[2].high: ...")."""
+    msg, table = str(exc), r.path.split("[")[0] + "."
+    if msg.startswith(table):
+        msg = f"{r.path}.{msg[len(table) :]}"
+    return InputError(f"{r.fname}: {msg}")
 
 
 def _dispersion(d: TomlReader) -> Dispersion:
-    d.unknown_keys(set(k.split(".", 1)[1] for k in KEYS if k.startswith("dispersions.")))
-    key = d.key(KEYS, "dispersions.key")
-    dist = d.key(KEYS, "dispersions.dist")
-    need = _PARAMS[dist]
-    allowed = (
-        set(need) | {"key", "dist", "per_component"} | ({"weights"} if dist == "choice" else set())
-    )
-    for k in sorted(set(d.data) - allowed):
-        raise d.fail(k, f"is not a parameter of dist = {dist!r} (it takes {', '.join(need)})")
-    for k in need:
-        if k not in d.data:
-            raise d.fail(k, f"missing: dist = {dist!r} needs {', '.join(need)}")
-    num = {k: d.key(KEYS, f"dispersions.{k}") for k in need if k != "values"}
-    if dist == "uniform" and not num["low"] < num["high"]:
-        raise d.fail("high", f"must be > low = {num['low']!r}, got {num['high']!r}")
-    if dist == "truncnormal":
-        if not num["low"] < num["high"]:
-            raise d.fail("high", f"must be > low = {num['low']!r}, got {num['high']!r}")
-        if not num["sigma"] > 0:
-            raise d.fail("sigma", f"must be > 0 for truncnormal, got {num['sigma']!r}")
-    if dist == "lognormal" and not num["mean"] > 0:
-        raise d.fail(
-            "mean", f"must be > 0 for lognormal (a positive quantity), got {num['mean']!r}"
-        )
+    d.unknown_keys(Dispersion.key_names())
     values, weights = (), None
-    if dist == "choice":
+    if d.has("values"):
         raw = d.data["values"]
         if not isinstance(raw, list) or not raw:
             raise d.fail("values", f"expected a non-empty array, got {raw!r}")
         values = _freeze(raw)
-        if "weights" in d.data:
-            w = d.vector("weights", len(raw))
-            if (w < 0).any() or not w.sum() > 0:
-                raise d.fail("weights", f"must be >= 0 and not all 0, got {w.tolist()}")
-            weights = tuple(float(x) for x in w)
-    per = d.key(KEYS, "dispersions.per_component")
-    if dist == "choice" and "per_component" in d.data:
+        if d.has("weights"):
+            weights = tuple(float(x) for x in d.vector("weights", len(raw)))
+    elif d.has("weights"):
+        dist = d.data.get("dist", "normal")
+        need = ", ".join(_PARAMS.get(dist, ()))
+        raise d.fail("weights", f"is not a parameter of dist = {dist!r} (it takes {need})")
+    if d.has("per_component") and d.data.get("dist") == "choice":
         raise d.fail("per_component", "does not apply to dist = 'choice' (a value is drawn whole)")
-    return Dispersion(key=key, dist=dist, values=values, weights=weights, per_component=per, **num)
+    only = TomlReader(
+        d.fname, {k: v for k, v in d.data.items() if k not in ("values", "weights")}, d.path
+    )
+    try:
+        return Dispersion.read(only, values=values, weights=weights)
+    except InputError as exc:
+        raise _at(d, InputError(str(exc).split(": ", 1)[1])) from None
 
 
 def load_campaign(
@@ -393,48 +439,26 @@ def load_campaign(
         seen[dsp.key] = i
     reqs = []
     for r in root.items("requirements") if root.has("requirements") else []:
-        r.unknown_keys(
-            {
-                "metric",
-                "max",
-                "quantile",
-                "index",
-                "axis",
-                "window_s",
-                "max_arcsec",
-                "level",
-                "interpretation",
-            }
-        )
         if r.has("index"):
             for k in ("metric", "max", "quantile"):
                 if r.has(k):
                     raise r.fail(k, "is for a metric requirement; an index takes max_arcsec")
-            idx = r.key(KEYS, "requirements.index")
-            if idx in ("APE", "AKE") and r.has("window_s"):
-                raise r.fail("window_s", f"{idx} has no window (it is instantaneous)")
-            reqs.append(
-                Requirement(
-                    index=idx,
-                    axis=r.key(KEYS, "requirements.axis"),
-                    window_s=r.key(KEYS, "requirements.window_s")
-                    if idx not in ("APE", "AKE")
-                    else None,
-                    max_arcsec=r.key(KEYS, "requirements.max_arcsec"),
-                    level=r.key(KEYS, "requirements.level"),
-                    interpretation=r.key(KEYS, "requirements.interpretation"),
-                )
-            )
-            continue
-        for k in ("axis", "window_s", "max_arcsec", "level", "interpretation"):
-            if r.has(k):
-                raise r.fail(k, "is for an index requirement (give index = ...)")
-        m = r.key(KEYS, "requirements.metric")
-        if m not in METRICS:
-            raise r.fail("metric", f"unknown metric {m!r}; one of {', '.join(METRICS)}")
-        reqs.append(
-            Requirement(m, r.key(KEYS, "requirements.max"), r.key(KEYS, "requirements.quantile"))
-        )
+            if not r.has("max_arcsec"):
+                raise r.fail("max_arcsec", "missing")
+            windowed = r.data["index"] in _WINDOWED
+            given = {} if (r.has("window_s") or not windowed) else {"window_s": 10.0}
+        else:
+            for k in ("axis", "window_s", "max_arcsec", "level", "interpretation"):
+                if r.has(k):
+                    raise r.fail(k, "is for an index requirement (give index = ...)")
+            for k in ("metric", "max"):
+                if not r.has(k):
+                    raise r.fail(k, "missing")
+            given = {}
+        try:
+            reqs.append(Requirement.read(r, **given))
+        except InputError as exc:
+            raise _at(r, InputError(str(exc).split(": ", 1)[1])) from None
     spec = CampaignSpec(
         scenario=str(scen),
         controller=c.key(KEYS, "campaign.controller"),

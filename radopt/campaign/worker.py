@@ -103,6 +103,8 @@ class Pristine:
             and cur.shape == val.shape
             and cur.dtype == val.dtype
         ):
+            if not cur.flags.writeable:  # a frozen settings array: no run can have changed it
+                return cur
             cur[...] = val
             return cur
         if isinstance(cur, list) and isinstance(val, list) and len(cur) == len(val):

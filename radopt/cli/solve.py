@@ -34,8 +34,6 @@ def _solve_progress_line(args: argparse.Namespace):
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    import dataclasses
-
     limit = args.time_limit
     if limit is not None and not (math.isfinite(limit) and limit > 0):
         raise InputError(f"--time-limit must be a finite number of seconds > 0, got {limit!r}")
@@ -43,14 +41,14 @@ def cmd_solve(args: argparse.Namespace) -> int:
     prob = ocp.load_ocp(src)
     extras = summary_extras(prob)  # summary.json "limits" and "provenance"
     if limit is not None:
-        prob = dataclasses.replace(prob, time_limit_s=float(limit))
+        prob = prob.with_(max_wall_time_s=float(limit))
     if args.uncompiled:  # CasADi's own derivatives: the reference route ([solver] compiled)
-        prob = dataclasses.replace(prob, compiled=False)
+        prob = prob.with_(compiled=False)
     out = Path(args.out or f"results/{prob.name}")
     with locked_out_dir(out):
         if not args.json:
             print(
-                f"solving {prob.name} ({prob.objective}, {prob.intervals} intervals, "
+                f"solving {prob.name} ({prob.objective}, {prob.grid.intervals} intervals, "
                 f"{prob.model.actuator} actuator); IPOPT log: {out / 'ipopt.log'}",
                 flush=True,
             )

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
+from typing import Any, ClassVar
 
 from radopt.config import Key, TomlReader
 from radopt.design.layout import FACES
@@ -22,6 +21,7 @@ from radopt.errors import InputError
 from radopt.physics.gas import Gas, get_gas
 from radopt.physics.regimes import SELDEN_PEAK_KNUDSEN
 from radopt.scenario import open_problem, resolve_spacecraft
+from radopt.settings import REQUIRED, Settings, optional_number, setting
 from radopt.spacecraft.model import Spacecraft, Vane
 
 OBJECTIVES = ("power_W", "actuator_mass_kg", "dT_hold_K")
@@ -35,155 +35,220 @@ PEAK_LENGTHS = ("gap", "vane_width")
 
 _YEAR_S = 365.25 * 86400.0
 
-KEYS: dict[str, Key] = {
-    "design.spacecraft": Key(
-        "string",
-        "spacecraft file giving envelope, inertia, mass, SRP surface, the faces that carry "
-        "actuators and the vane material (relative to this file, then the shipped ones)",
-        default="spacecraft/cubesat_3u.toml",
-    ),
-    "design.name": Key("string", "name of the outputs", doc_default="the file's stem"),
-    "design.torque_required_Nm": Key(
-        "number", "torque authority required about every body axis at dT_max", "N m", 1e-15, 1.0
-    ),
-    "design.power_max_W": Key(
-        "number", "TED power budget to hold the required torque (steady)", "W", 1e-9, 100.0
-    ),
-    "design.dT_max_K": Key("number", "largest pair temperature difference", "K", 1e-3, 50.0),
-    "design.sink_temperature_K": Key(
-        "vector", "operating sink-temperature range [low, high]", "K", 100.0, 500.0, n=2
-    ),
-    "design.mission_years": Key("number", "mission length (end of life)", "yr", 0.0, 100.0, 0.0),
-    "design.leak_rate_Pa_m3_per_s": Key(
-        "number",
-        "leak throughput of each chamber (constant: the fill pressure falls linearly)",
-        "Pa m^3/s",
-        0.0,
-        1e-3,
-        0.0,
-    ),
-    "design.faces": Key(
-        "string",
-        'faces that carry an actuator (a list, e.g. ["+x", "-x"])',
-        doc_default="the faces of the spacecraft file's actuators",
-    ),
-    "design.knudsen_band": Key(
-        "vector",
-        "Knudsen numbers (lambda / gap) allowed over the whole operating range",
-        "1",
-        1e-6,
-        1e6,
-        [1e-3, 10.0],
-        n=2,
-    ),
-    "design.knudsen_peak": Key(
-        "number",
-        "Kn of the force maximum (Selden et al. 2009)",
-        "1",
-        1e-4,
-        100.0,
-        SELDEN_PEAK_KNUDSEN,
-    ),
-    "design.knudsen_peak_length": Key(
-        "choice",
-        "length the peak's Kn refers to: the gap (Kn = lambda/d, as the paper) or the vane "
-        "width (as Selden et al. refer Kn to the plate)",
-        options=PEAK_LENGTHS,
-        default="gap",
-    ),
-    "design.chamber_depth_m": Key(
-        "number", "depth of each face's gas chamber (volume for the leak)", "m", 1e-4, 0.2, 0.01
-    ),
-    "design.face_margin_m": Key(
-        "number", "strip kept free at every face edge (rails, cells)", "m", 0.0, 0.1, 0.0
-    ),
-    "design.current_max_A": Key(
-        "number", "TED operating current limit", "A", 1e-4, 100.0, doc_default="the TED's rating"
-    ),
-    "space.gases": Key("string", 'gas presets to try, e.g. ["He", "Ar/kinetic"]'),
-    "space.pressure_Pa": Key(
-        "vector", "fill pressure range at the spacecraft's sink temperature", "Pa", 1e-3, 1e5, n=2
-    ),
-    "space.gap_m": Key("vector", "gap range", "m", 1e-6, 0.1, n=2),
-    "space.vane_length_m": Key("vector", "vane length range", "m", 1e-3, 1.0, n=2),
-    "space.vane_width_m": Key("vector", "vane width range", "m", 1e-3, 1.0, n=2),
-    "space.pairs_per_face": Key("vector", "pairs per face, [fewest, most]", "1", 1.0, 16.0, n=2),
-    "space.ted": Key(
-        "string",
-        f"TED modules to try (shipped: {', '.join(CATALOGUE)}, or [[teds]] names)",
-        doc_default="every shipped module",
-    ),
-    "objective.minimise": Key(
-        "string",
-        f"one or two of {', '.join(OBJECTIVES)} (two: a Pareto front)",
-        default="power_W, actuator_mass_kg",
-    ),
-    "objective.choose": Key(
-        "choice",
-        "chosen design: knee of the front, or best in the first/second",
-        options=CHOICES,
-        default="knee",
-    ),
-    "objective.max_designs": Key("integer", "most designs kept on the front", "1", 1, 200, 20),
-    "objective.starts": Key(
-        "integer", "IPOPT starts per discrete choice", "1", 1, 20, 3, ceiling=True
-    ),
-    "objective.front_points": Key(
-        "integer", "epsilon-constraint points per discrete choice", "1", 0, 50, 4, ceiling=True
-    ),
-    "teds.name": Key("string", "module name (used in [space] ted)"),
-    "teds.seebeck_V_per_K": Key("number", "Seebeck coefficient", "V/K", 1e-6, 1.0),
-    "teds.resistance_ohm": Key("number", "electrical resistance", "Ohm", 1e-4, 1e3),
-    "teds.conductance_W_per_K": Key("number", "thermal conductance", "W/K", 1e-5, 10.0),
-    "teds.current_max_A": Key("number", "current rating", "A", 1e-4, 100.0),
-    "teds.voltage_max_V": Key("number", "voltage rating", "V", 1e-4, 100.0),
-    "teds.mass_kg": Key("number", "module mass", "kg", 1e-6, 1.0),
-    "teds.side_m": Key("number", "footprint side (must fit under the vane width)", "m", 1e-4, 0.1),
-}
-"""Every key of a design file: kind, range, unit, default, meaning (docs/design.md)."""
+_FACES_KEY = Key(
+    "string",
+    'faces that carry an actuator (a list, e.g. ["+x", "-x"])',
+    doc_default="the faces of the spacecraft file's actuators",
+)
 
-_DESIGN_KEYS = {k.split(".", 1)[1] for k in KEYS if k.startswith("design.")}
-_SPACE_KEYS = {k.split(".", 1)[1] for k in KEYS if k.startswith("space.")}
-_OBJECTIVE_KEYS = {k.split(".", 1)[1] for k in KEYS if k.startswith("objective.")}
-_TED_KEYS = {k.split(".", 1)[1] for k in KEYS if k.startswith("teds.")}
+
+def _range_setting(meaning: str, unit: str, lo: float, hi: float, toml: str, **kw) -> Any:
+    """A [low, high] range of a design file (2 numbers, each in [lo, hi], low <= high)."""
+    return setting(
+        kw.pop("default", REQUIRED),
+        meaning,
+        unit,
+        lo=lo,
+        hi=hi,
+        kind="vector",
+        n=2,
+        toml=toml,
+        **kw,
+    )
 
 
 @dataclass(frozen=True)
-class DesignProblem:
+class DesignProblem(Settings):
     """A design problem: requirement, search space and objective (SI; time in s).
 
     reference_temperature_K is the spacecraft file's sink temperature: fill pressures are
-    given there, and the chamber is sealed (pressure ~ T at fixed density) elsewhere.
+    given there, and the chamber is sealed (pressure ~ T at fixed density) elsewhere. The
+    numeric keys of [design], [space] and [objective] are declared on their fields and checked
+    on construction, from a file or from code alike.
     """
+
+    TABLE: ClassVar[str] = "design"
+    DISPERSIBLE: ClassVar[bool] = False
+    EXTRA_KEYS: ClassVar[dict[str, Key]] = {  # read by the loader (names, lists of strings)
+        "spacecraft": Key(
+            "string",
+            "spacecraft file giving envelope, inertia, mass, SRP surface, the faces that carry "
+            "actuators and the vane material (relative to this file, then the shipped ones)",
+            default="spacecraft/cubesat_3u.toml",
+        ),
+        "name": Key("string", "name of the outputs", doc_default="the file's stem"),
+        "faces": _FACES_KEY,
+        "space.gases": Key("string", 'gas presets to try, e.g. ["He", "Ar/kinetic"]'),
+        "space.ted": Key(
+            "string",
+            f"TED modules to try (shipped: {', '.join(CATALOGUE)}, or [[teds]] names)",
+            doc_default="every shipped module",
+        ),
+        "objective.minimise": Key(
+            "string",
+            f"one or two of {', '.join(OBJECTIVES)} (two: a Pareto front)",
+            default="power_W, actuator_mass_kg",
+        ),
+    }
 
     name: str
     source: str
     spacecraft: Spacecraft
-    torque_required_Nm: float
-    power_max_W: float
-    dT_max_K: float
-    sink_range_K: tuple[float, float]
-    mission_s: float
-    leak_rate_Pa_m3_per_s: float
     faces: tuple[str, ...]
-    knudsen_band: tuple[float, float]
-    knudsen_peak: float
-    knudsen_peak_length: str
-    chamber_depth_m: float
-    face_margin_m: float
-    current_max_A: float | None
     gases: tuple[Gas, ...]
-    pressure_range_Pa: tuple[float, float]
-    gap_range_m: tuple[float, float]
-    length_range_m: tuple[float, float]
-    width_range_m: tuple[float, float]
-    pairs_range: tuple[int, int]
     teds: tuple[TedModule, ...]
     objectives: tuple[str, ...]
-    choose: str
-    max_designs: int
-    starts: int
-    front_points: int
+    torque_required_Nm: float = setting(
+        REQUIRED,
+        "torque authority required about every body axis at dT_max",
+        "N m",
+        lo=1e-15,
+        hi=1.0,
+        kind="number",
+    )
+    power_max_W: float = setting(
+        REQUIRED,
+        "TED power budget to hold the required torque (steady)",
+        "W",
+        lo=1e-9,
+        hi=100.0,
+        kind="number",
+    )
+    dT_max_K: float = setting(
+        REQUIRED, "largest pair temperature difference", "K", lo=1e-3, hi=50.0, kind="number"
+    )
+    sink_range_K: tuple[float, float] = _range_setting(
+        "operating sink-temperature range [low, high]",
+        "K",
+        100.0,
+        500.0,
+        "sink_temperature_K",
+    )
+    pressure_range_Pa: tuple[float, float] = _range_setting(
+        "fill pressure range at the spacecraft's sink temperature",
+        "Pa",
+        1e-3,
+        1e5,
+        "space.pressure_Pa",
+    )
+    gap_range_m: tuple[float, float] = _range_setting("gap range", "m", 1e-6, 0.1, "space.gap_m")
+    length_range_m: tuple[float, float] = _range_setting(
+        "vane length range", "m", 1e-3, 1.0, "space.vane_length_m"
+    )
+    width_range_m: tuple[float, float] = _range_setting(
+        "vane width range", "m", 1e-3, 1.0, "space.vane_width_m"
+    )
+    pairs_range: tuple[int, int] = _range_setting(
+        "pairs per face, [fewest, most]", "1", 1.0, 16.0, "space.pairs_per_face"
+    )
+    mission_s: float = setting(
+        0.0,
+        "mission length (end of life)",
+        "yr",
+        lo=0.0,
+        hi=100.0,
+        toml="mission_years",
+        to_si=_YEAR_S,
+    )
+    leak_rate_Pa_m3_per_s: float = setting(
+        0.0,
+        "leak throughput of each chamber (constant: the fill pressure falls linearly)",
+        "Pa m^3/s",
+        lo=0.0,
+        hi=1e-3,
+    )
+    knudsen_band: tuple[float, float] = _range_setting(
+        "Knudsen numbers (lambda / gap) allowed over the whole operating range",
+        "1",
+        1e-6,
+        1e6,
+        "knudsen_band",
+        default=(1e-3, 10.0),
+    )
+    knudsen_peak: float = setting(
+        SELDEN_PEAK_KNUDSEN,
+        "Kn of the force maximum (Selden et al. 2009)",
+        "1",
+        lo=1e-4,
+        hi=100.0,
+    )
+    knudsen_peak_length: str = setting(
+        "gap",
+        "length the peak's Kn refers to: the gap (Kn = lambda/d, as the paper) or the vane "
+        "width (as Selden et al. refer Kn to the plate)",
+        options=PEAK_LENGTHS,
+    )
+    chamber_depth_m: float = setting(
+        0.01, "depth of each face's gas chamber (volume for the leak)", "m", lo=1e-4, hi=0.2
+    )
+    face_margin_m: float = setting(
+        0.0, "strip kept free at every face edge (rails, cells)", "m", lo=0.0, hi=0.1
+    )
+    current_max_A: float | None = optional_number(
+        "TED operating current limit",
+        "A",
+        lo=1e-4,
+        hi=100.0,
+        doc_default="the TED's rating",
+    )
+    choose: str = setting(
+        "knee",
+        "chosen design: knee of the front, or best in the first/second",
+        options=CHOICES,
+        toml="objective.choose",
+    )
+    max_designs: int = setting(
+        20, "most designs kept on the front", "1", lo=1, hi=200, toml="objective.max_designs"
+    )
+    starts: int = setting(
+        3,
+        "IPOPT starts per discrete choice",
+        "1",
+        lo=1,
+        hi=20,
+        ceiling=True,
+        toml="objective.starts",
+    )
+    front_points: int = setting(
+        4,
+        "epsilon-constraint points per discrete choice",
+        "1",
+        lo=0,
+        hi=50,
+        ceiling=True,
+        toml="objective.front_points",
+    )
+
+    def check(self) -> None:
+        for f, d in self.declared():
+            value = getattr(self, f.name)
+            if d.key.kind == "vector" and d.key.n == 2 and value[0] > value[1]:
+                raise InputError(
+                    f"{self.name_of(f.name)}: [low, high] with low <= high, got {list(value)}"
+                )
+        lo, hi = self.pairs_range
+        if lo != int(lo) or hi != int(hi):
+            got = list(self.pairs_range)
+            raise InputError(f"{self.name_of('pairs_range')}: expected whole numbers, got {got}")
+        object.__setattr__(self, "pairs_range", (int(lo), int(hi)))
+        if not self.knudsen_band[0] < self.knudsen_band[1]:
+            raise InputError(
+                f"design.knudsen_band: needs low < high, got {list(self.knudsen_band)}"
+            )
+        for face in self.faces:
+            if face not in FACES:
+                raise InputError(f"design.faces: unknown face {face!r}; one of {', '.join(FACES)}")
+        for o in self.objectives:
+            if o not in OBJECTIVES:
+                raise InputError(
+                    f"objective.minimise: unknown objective {o!r}; one of {', '.join(OBJECTIVES)}"
+                )
+        if not 1 <= len(self.objectives) <= 2:
+            raise InputError(
+                f"objective.minimise: one or two objectives, got {list(self.objectives)!r}"
+            )
+        if self.choose == "second" and len(self.objectives) < 2:
+            raise InputError("objective.choose: 'second' needs two objectives in minimise")
 
     @property
     def reference_temperature_K(self) -> float:
@@ -211,16 +276,20 @@ class DesignProblem:
         return tuple((T, t) for T in (lo, hi) for t in (0.0, self.mission_s))
 
 
-def _range(r: TomlReader, name: str, *, integer: bool = False) -> tuple:
-    arr = r.key(KEYS, name)
-    key = name.split(".", 1)[1]
-    if arr[0] > arr[1]:
-        raise r.fail(key, f"[low, high] with low <= high, got {r.data[key]!r}")
-    if integer:
-        if not np.all(arr == np.round(arr)):
-            raise r.fail(key, f"expected whole numbers, got {r.data[key]!r}")
-        return (int(arr[0]), int(arr[1]))
-    return (float(arr[0]), float(arr[1]))
+_TABLES = ("design", "space", "objective", "teds")
+KEYS: dict[str, Key] = dict(
+    sorted(
+        {**DesignProblem.keys(), **TedModule.keys()}.items(),
+        key=lambda item: _TABLES.index(item[0].split(".")[0]),
+    )
+)
+"""Every key of a design file: kind, range, unit, default, meaning (docs/design.md): those
+DesignProblem and TedModule declare."""
+
+
+def _table_keys(table: str) -> set[str]:
+    prefix = table + "."
+    return {k[len(prefix) :] for k in KEYS if k.startswith(prefix)}
 
 
 def _strings(r: TomlReader, key: str, default: list[str] | None = None) -> list[str]:
@@ -241,12 +310,10 @@ def _custom_teds(root: TomlReader) -> dict[str, TedModule]:
         return {}
     out: dict[str, TedModule] = {}
     for t in root.items("teds"):
-        t.unknown_keys(_TED_KEYS)
-        name = t.string("name")
-        if name in out:
-            raise t.fail("name", f"module {name!r} defined twice")
-        vals = {k: t.key(KEYS, f"teds.{k}") for k in sorted(_TED_KEYS - {"name"})}
-        out[name] = TedModule(name=name, source=f"{root.fname} [[teds]]", **vals)
+        if t.has("name") and t.string("name") in out:
+            raise t.fail("name", f"module {t.string('name')!r} defined twice")
+        module = TedModule.read(t, source=f"{root.fname} [[teds]]")
+        out[module.name] = module
     return out
 
 
@@ -254,23 +321,12 @@ def load_design(path: str | Path) -> DesignProblem:
     """Load and validate a design problem file (a path or a shipped name, e.g. design_3u)."""
     root, path = open_problem(path, {"design", "space", "objective", "teds"})
     d = root.sub("design")
-    d.unknown_keys(_DESIGN_KEYS)
     sp = root.sub("space")
-    sp.unknown_keys(_SPACE_KEYS)
     ob = root.sub("objective", required=False)
-    ob.unknown_keys(_OBJECTIVE_KEYS)
+    for table in (d, sp, ob):
+        table.unknown_keys(_table_keys(table.path))
     sc = resolve_spacecraft(d, Path(path).parent)  # design.spacecraft, as a scenario's
-
-    sink = _range(d, "design.sink_temperature_K")
-    band = _range(d, "design.knudsen_band")
-    if not band[0] < band[1]:
-        raise d.fail("knudsen_band", f"needs low < high, got {d.data['knudsen_band']!r}")
     sc_faces = sorted({p.face for p in sc.pairs}, key=FACES.index)
-    faces = _strings(d, "faces", sc_faces)
-    for f in faces:
-        if f not in FACES:
-            raise d.fail("faces", f"unknown face {f!r}; one of {', '.join(FACES)}")
-
     gases = []
     for g in _strings(sp, "gases"):
         try:
@@ -284,48 +340,15 @@ def load_design(path: str | Path) -> DesignProblem:
             teds.append(get_ted(name, custom))
         except InputError as exc:
             raise sp.fail("ted", str(exc)) from None
-    pairs = _range(sp, "space.pairs_per_face", integer=True)
-
-    objectives = _strings(ob, "minimise", ["power_W", "actuator_mass_kg"])
-    for o in objectives:
-        if o not in OBJECTIVES:
-            raise ob.fail("minimise", f"unknown objective {o!r}; one of {', '.join(OBJECTIVES)}")
-    if len(objectives) > 2:
-        raise ob.fail("minimise", f"one or two objectives, got {objectives!r}")
-    choose = ob.key(KEYS, "objective.choose")
-    if choose == "second" and len(objectives) < 2:
-        raise ob.fail("choose", "'second' needs two objectives in minimise")
-
-    current = d.key(KEYS, "design.current_max_A", None) if d.has("current_max_A") else None
-    return DesignProblem(
+    return DesignProblem.read_tables(
+        {"design": d, "space": sp, "objective": ob},
         name=d.string("name", Path(path).stem),
         source=str(path),
         spacecraft=sc,
-        torque_required_Nm=d.key(KEYS, "design.torque_required_Nm"),
-        power_max_W=d.key(KEYS, "design.power_max_W"),
-        dT_max_K=d.key(KEYS, "design.dT_max_K"),
-        sink_range_K=sink,
-        mission_s=d.key(KEYS, "design.mission_years") * _YEAR_S,
-        leak_rate_Pa_m3_per_s=d.key(KEYS, "design.leak_rate_Pa_m3_per_s"),
-        faces=tuple(faces),
-        knudsen_band=band,
-        knudsen_peak=d.key(KEYS, "design.knudsen_peak"),
-        knudsen_peak_length=d.key(KEYS, "design.knudsen_peak_length"),
-        chamber_depth_m=d.key(KEYS, "design.chamber_depth_m"),
-        face_margin_m=d.key(KEYS, "design.face_margin_m"),
-        current_max_A=current,
+        faces=tuple(_strings(d, "faces", sc_faces)),
         gases=tuple(gases),
-        pressure_range_Pa=_range(sp, "space.pressure_Pa"),
-        gap_range_m=_range(sp, "space.gap_m"),
-        length_range_m=_range(sp, "space.vane_length_m"),
-        width_range_m=_range(sp, "space.vane_width_m"),
-        pairs_range=pairs,
         teds=tuple(teds),
-        objectives=tuple(objectives),
-        choose=choose,
-        max_designs=ob.key(KEYS, "objective.max_designs"),
-        starts=ob.key(KEYS, "objective.starts"),
-        front_points=ob.key(KEYS, "objective.front_points"),
+        objectives=tuple(_strings(ob, "minimise", ["power_W", "actuator_mass_kg"])),
     )
 
 

@@ -18,9 +18,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 from radopt.errors import InputError
 from radopt.physics.ted import TedParams
+from radopt.settings import REQUIRED, Settings, setting, setting_like
 
 _BASE = TedParams()  # the QC-17-1.0-2.5AS class default of the toolkit
 _BASE_COUPLES = 17
@@ -33,32 +35,41 @@ _T_HOT_RATING_K = 300.0
 
 
 @dataclass(frozen=True)
-class TedModule:
-    """One TED module: the electrical/thermal parameters, ratings, mass and footprint (SI)."""
+class TedModule(Settings):
+    """One TED module: the electrical/thermal parameters, ratings, mass and footprint (SI).
 
-    name: str
-    seebeck_V_per_K: float
-    resistance_ohm: float
-    conductance_W_per_K: float
-    current_max_A: float
-    voltage_max_V: float
-    mass_kg: float
-    side_m: float
+    A `[[teds]]` table of a design file; its parameters are declared as TedParams' are.
+    """
+
+    TABLE: ClassVar[str] = "teds"
+    DISPERSIBLE: ClassVar[bool] = False
+
+    name: str = setting(REQUIRED, "module name (used in [space] ted)", kind="string")
+    seebeck_V_per_K: float = setting_like(
+        TedParams, "seebeck_V_per_K", default=REQUIRED, meaning="Seebeck coefficient"
+    )
+    resistance_ohm: float = setting_like(
+        TedParams, "resistance_ohm", default=REQUIRED, meaning="electrical resistance"
+    )
+    conductance_W_per_K: float = setting_like(
+        TedParams, "conductance_W_per_K", default=REQUIRED, meaning="thermal conductance"
+    )
+    current_max_A: float = setting_like(
+        TedParams, "current_max_A", default=REQUIRED, meaning="current rating"
+    )
+    voltage_max_V: float = setting(
+        REQUIRED, "voltage rating", "V", lo=1e-4, hi=100.0, kind="number"
+    )
+    mass_kg: float = setting(REQUIRED, "module mass", "kg", lo=1e-6, hi=1.0, kind="number")
+    side_m: float = setting(
+        REQUIRED,
+        "footprint side (must fit under the vane width)",
+        "m",
+        lo=1e-4,
+        hi=0.1,
+        kind="number",
+    )
     source: str = ""
-
-    def __post_init__(self) -> None:
-        for key in (
-            "seebeck_V_per_K",
-            "resistance_ohm",
-            "conductance_W_per_K",
-            "current_max_A",
-            "voltage_max_V",
-            "mass_kg",
-            "side_m",
-        ):
-            v = getattr(self, key)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise InputError(f"TED {self.name!r}: {key} must be a finite number > 0, got {v!r}")
 
     @property
     def power_max_W(self) -> float:

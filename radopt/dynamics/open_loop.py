@@ -7,6 +7,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -29,10 +30,29 @@ from radopt.scenario import (
     read_mismatch,
     resolve_spacecraft,
 )
+from radopt.settings import Settings, setting
 
 TORQUE_MAX_NM = 1.0
 """Largest |command| of the ideal actuator (a body torque), N m: far beyond any radiometric
 actuator (about 1e-5 N m), so a larger value is a units error."""
+
+
+@dataclass(frozen=True)
+class OpenLoopProblem(Settings):
+    """A command schedule to fly open loop (dt_s checked as the file's [problem] dt_s)."""
+
+    TABLE: ClassVar[str] = "problem"
+    DISPERSIBLE: ClassVar[bool] = False
+
+    name: str
+    model: AttitudeModel
+    plant_params: ModelParams
+    disturbances: Disturbances
+    commands: np.ndarray  # (k, nu)
+    x0: np.ndarray
+    dt_s: float = setting(1.0, "command and output interval", "s", lo=1e-3, hi=100.0)
+    source: str = ""  # the problem file (provenance)
+
 
 KEYS: dict[str, Key] = {
     "problem.name": Key("string", "name in outputs", doc_default="the file's stem"),
@@ -48,7 +68,7 @@ KEYS: dict[str, Key] = {
         default="pair",
         options=("pair", "ted"),
     ),
-    "problem.dt_s": Key("number", "command and output interval", "s", 1e-3, 100.0, 1.0),
+    "problem.dt_s": OpenLoopProblem.keys()["problem.dt_s"],
     "problem.duration_s": DURATION_KEY,
     "schedule_csv": Key(
         "string",
@@ -84,20 +104,6 @@ KEYS: dict[str, Key] = {
     ),
 }
 """Every key of an open-loop file beyond radopt.scenario.KEYS (docs/keys.md)."""
-
-
-@dataclass(frozen=True)
-class OpenLoopProblem:
-    """A command schedule to fly open loop."""
-
-    name: str
-    model: AttitudeModel
-    plant_params: ModelParams
-    disturbances: Disturbances
-    dt_s: float
-    commands: np.ndarray  # (k, nu)
-    x0: np.ndarray
-    source: str = ""  # the problem file (provenance)
 
 
 def _command_limits(model: AttitudeModel) -> tuple[np.ndarray, str]:
@@ -223,7 +229,7 @@ def load_open_loop(path: str | Path) -> OpenLoopProblem:
         },  # the spacecraft is [problem] spacecraft; a top-level one would be ignored
     )
     pr = root.sub("problem")
-    pr.unknown_keys({"name", "spacecraft", "actuator", "controls", "duration_s", "dt_s"})
+    pr.unknown_keys({k.split(".", 1)[1] for k in KEYS if k.startswith("problem.")} | {"spacecraft"})
     sc = resolve_spacecraft(pr, path.parent)
     actuator = pr.key(KEYS, "problem.actuator")
     controls = pr.key(KEYS, "problem.controls")
@@ -244,7 +250,14 @@ def load_open_loop(path: str | Path) -> OpenLoopProblem:
     plant_params = read_mismatch(root, model.nominal_params())
     U = _schedule(root, model, k, dt, path.parent)
     return OpenLoopProblem(
-        pr.string("name", path.stem), model, plant_params, dist, dt, U, x0, source=str(path)
+        name=pr.string("name", path.stem),
+        model=model,
+        plant_params=plant_params,
+        disturbances=dist,
+        commands=U,
+        x0=x0,
+        dt_s=dt,
+        source=str(path),
     )
 
 

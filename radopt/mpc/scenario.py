@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -32,6 +33,7 @@ from radopt.mpc.settings import (
 )
 from radopt.pointing import PointingSettings
 from radopt.scenario import (
+    AXIS_KEY,
     DURATION_KEY,
     LIMIT_KEYS,
     STEPS_MAX,
@@ -44,92 +46,9 @@ from radopt.scenario import (
     read_mismatch,
     resolve_spacecraft,
 )
-from radopt.settings import Settings
+from radopt.settings import REQUIRED, Settings, setting, setting_of_key
 
 RPM = 2 * np.pi / 60
-KEYS: dict[str, Key] = {
-    # [problem]
-    "problem.name": Key("string", "name in outputs", doc_default="the file's stem"),
-    "problem.dt_s": Key("number", "control interval", "s", 1e-3, 100.0, 1.0),
-    "problem.duration_s": DURATION_KEY,
-    "problem.hold_window_s": Key(
-        "vector",
-        "[start, end] where pointing is scored: 0 <= start < end <= duration_s",
-        "s",
-        0.0,
-        1e6,
-        "[0, duration_s]",
-        n=2,
-    ),
-    "problem.allocator": Key(
-        "string", "allocation method (radopt allocators list)", default="active-set"
-    ),
-    "problem.late_fraction": Key(
-        "number",
-        "a step longer than this share of dt_s counts as late",
-        "1",
-        0.0,
-        100.0,
-        1.0,
-        lo_open=True,
-    ),
-    "problem.seed": Key("integer", "random seed (noise, sensors)", "", 0, 2**32 - 1, 0),
-    "problem.max_error_deg": Key(
-        "number",
-        "attitude error beyond which the supervisor takes over",
-        "deg",
-        0.0,
-        180.0,
-        1.0,
-        lo_open=True,
-    ),
-    "problem.command_latency_s": Key(
-        "number", "delay of the commands (at most 10 dt_s)", "s", 0.0, 1000.0, 0.0
-    ),
-    # [[phases]]
-    "phases.t_s": Key("number", "start of the phase (at most duration_s)", "s", 0.0, 1e6, 0.0),
-    "phases.type": Key(
-        "choice", "what is tracked", default="hold", options=("hold", "slew", "spin")
-    ),
-    "phases.axis": Key(
-        "vector",
-        "slew or spin axis, body frame at q0 (normalised; not zero)",
-        "1",
-        -1e3,
-        1e3,
-        [0.0, 0.0, 1.0],
-        n=3,
-    ),
-    "phases.angle_deg": Key("number", "slew angle (type slew)", "deg", -360.0, 360.0, "required"),
-    "phases.rate_rpm": Key("number", "spin rate (type spin)", "rpm", -60.0, 60.0, "required"),
-    "phases.label": Key("string", "label in outputs", doc_default="the type"),
-    # [sensors] keys of the truth sensing (estimator type = "truth")
-    "sensors.attitude_noise_arcsec": Key(
-        "number", "white attitude noise (truth sensing)", "arcsec", 0.0, 3600.0, 0.0
-    ),
-    "sensors.rate_noise_radps": Key(
-        "number", "white rate noise (truth sensing)", "rad/s", 0.0, 0.1, 0.0
-    ),
-    "sensors.delay_steps": Key(
-        "integer", "measurement delay (truth sensing)", "steps", 0, 1000, 0, ceiling=True
-    ),
-    # [[failures]]
-    "failures.t_s": Key("number", "time the pair fails (at most duration_s)", "s", 0.0, 1e6),
-    "failures.pair": Key("integer", "index of the failed pair (0 .. pairs - 1)", "", 0, 10_000),
-    # [limits] (defaults: the spacecraft's)
-    **LIMIT_KEYS,
-    # [actuator]
-    "actuator.dac_bits": Key(
-        "integer",
-        "resolution of the TED current command over +-current_max_A (0: exact)",
-        "bits",
-        0,
-        24,
-        0,
-    ),
-}
-"""Keys of a closed-loop scenario file read here beyond radopt.scenario.KEYS, the [sensors.*] /
-[estimator] tables of radopt.estimation.config and the settings tables (settings_tables)."""
 
 
 def settings_tables() -> tuple[type[Settings], ...]:
@@ -183,49 +102,145 @@ def _whole_steps(what: str, duration: float, dt: float) -> int:
     return int(round(k))
 
 
-@dataclass(frozen=True)
-class Phase:
-    """From t_start_s on, track this reference."""
+_PHASE_KEYS: dict[str, Key] = {
+    "phases.type": Key(
+        "choice", "what is tracked", default="hold", options=("hold", "slew", "spin")
+    ),
+    "phases.axis": AXIS_KEY,
+    "phases.angle_deg": Key("number", "slew angle (type slew)", "deg", -360.0, 360.0, "required"),
+    "phases.rate_rpm": Key("number", "spin rate (type spin)", "rpm", -60.0, 60.0, "required"),
+    "phases.label": Key("string", "label in outputs", doc_default="the type"),
+}
 
-    t_start_s: float
+
+@dataclass(frozen=True)
+class Phase(Settings):
+    """From t_start_s on, track this reference (a [[phases]] table)."""
+
+    TABLE: ClassVar[str] = "phases"
+    DISPERSIBLE: ClassVar[bool] = False
+    EXTRA_KEYS: ClassVar[dict[str, Key]] = _PHASE_KEYS
+
     reference: Reference
     label: str
+    t_start_s: float = setting(
+        0.0, "start of the phase (at most duration_s)", "s", lo=0.0, hi=1e6, toml="t_s"
+    )
 
 
 @dataclass(frozen=True)
-class MpcScenario:
-    """Everything a closed-loop run needs."""
+class MpcScenario(Settings):
+    """Everything a closed-loop run needs.
+
+    Its own [problem], [sensors] (truth sensing) and [actuator] keys are declared on their
+    fields and checked on construction, from a file or from code alike.
+    """
+
+    TABLE: ClassVar[str] = "problem"
+    DISPERSIBLE: ClassVar[bool] = False
+    EXTRA_KEYS: ClassVar[dict[str, Key]] = {
+        "name": Key("string", "name in outputs", doc_default="the file's stem"),
+    }
 
     name: str
     model: AttitudeModel
     controller_params: ModelParams
     plant_params: ModelParams
     disturbances: Disturbances
-    dt_s: float
-    duration_s: float
-    hold_window_s: tuple[float, float]
     phases: tuple[Phase, ...]
     x0: np.ndarray
-    noise_attitude_arcsec: float
-    noise_rate_radps: float
-    delay_steps: int
-    failures: tuple[tuple[float, int], ...]
     nmpc: NmpcSettings
     pd: PdSettings
     torque: TorqueSettings
-    allocator: str
-    late_fraction: float
-    seed: int
+    duration_s: float = setting_of_key(DURATION_KEY, REQUIRED)
+    hold_window_s: tuple[float, float] = setting(
+        REQUIRED,
+        "[start, end] where pointing is scored: 0 <= start < end <= duration_s",
+        "s",
+        lo=0.0,
+        hi=1e6,
+        kind="vector",
+        n=2,
+        doc_default="[0, duration_s]",
+    )
+    dt_s: float = setting(1.0, "control interval", "s", lo=1e-3, hi=100.0)
+    failures: tuple[tuple[float, int], ...] = ()  # (time s, pair), sorted
+    noise_attitude_arcsec: float = setting(
+        0.0,
+        "white attitude noise (truth sensing)",
+        "arcsec",
+        lo=0.0,
+        hi=3600.0,
+        toml="sensors.attitude_noise_arcsec",
+    )
+    noise_rate_radps: float = setting(
+        0.0,
+        "white rate noise (truth sensing)",
+        "rad/s",
+        lo=0.0,
+        hi=0.1,
+        toml="sensors.rate_noise_radps",
+    )
+    delay_steps: int = setting(
+        0,
+        "measurement delay (truth sensing)",
+        "steps",
+        lo=0,
+        hi=1000,
+        ceiling=True,
+        toml="sensors.delay_steps",
+    )
+    allocator: str = setting("active-set", "allocation method (radopt allocators list)")
+    late_fraction: float = setting(
+        1.0,
+        "a step longer than this share of dt_s counts as late",
+        "1",
+        lo=0.0,
+        hi=100.0,
+        lo_open=True,
+    )
+    seed: int = setting(0, "random seed (noise, sensors)", "", lo=0, hi=2**32 - 1)
     sensors: SensorConfig = field(default_factory=SensorConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
-    command_latency_s: float = 0.0
-    max_error_rad: float = 0.02
+    command_latency_s: float = setting(
+        0.0, "delay of the commands (at most 10 dt_s)", "s", lo=0.0, hi=1000.0
+    )
+    max_error_rad: float = setting(
+        np.radians(1.0),
+        "attitude error beyond which the supervisor takes over",
+        "deg",
+        lo=0.0,
+        hi=180.0,
+        lo_open=True,
+        toml="max_error_deg",
+        to_si=np.pi / 180.0,
+    )
     force_failure_steps: tuple[int, ...] = field(default_factory=tuple)
     limits: dict = field(default_factory=dict)  # the limits in force and their sources
     pointing: PointingSettings = field(default_factory=PointingSettings)
-    dac_bits: int = 0  # TED current command resolution over +-current_max_A (0: exact)
+    dac_bits: int = setting(
+        0,
+        "resolution of the TED current command over +-current_max_A (0: exact)",
+        "bits",
+        lo=0,
+        hi=24,
+        toml="actuator.dac_bits",
+    )
     control_filter: ControlFilterConfig = field(default_factory=ControlFilterConfig)
     input_files: tuple[Path, ...] = ()  # the scenario file and its spacecraft file
+
+    def check(self) -> None:
+        # the window may reach past a run shortened in code: scoring cuts it at the run's end
+        a, b = self.hold_window_s
+        if not 0.0 <= a < b:
+            raise InputError(
+                f"problem.hold_window_s: need 0 <= start < end, got {list(self.hold_window_s)}"
+            )
+        if self.command_latency_s > 10.0 * self.dt_s:
+            raise InputError(
+                f"problem.command_latency_s: must be <= 10 dt_s = {10.0 * self.dt_s:g} s, "
+                f"got {self.command_latency_s!r}"
+            )
 
     @property
     def current_step_A(self) -> float:
@@ -242,6 +257,33 @@ class MpcScenario:
             if t_s >= ph.t_start_s:
                 ref = ph.reference
         return ref
+
+
+def _scenario_keys() -> dict[str, Key]:
+    own = MpcScenario.keys()
+    problem = {k: v for k, v in own.items() if k.startswith("problem.")}
+    return {
+        **problem,
+        **Phase.keys(),
+        **{k: v for k, v in own.items() if k.startswith("sensors.")},
+        "failures.t_s": Key("number", "time the pair fails (at most duration_s)", "s", 0.0, 1e6),
+        "failures.pair": Key("integer", "index of the failed pair (0 .. pairs - 1)", "", 0, 10_000),
+        **LIMIT_KEYS,
+        **{k: v for k, v in own.items() if k.startswith("actuator.")},
+    }
+
+
+KEYS: dict[str, Key] = _scenario_keys()
+
+
+def _table_keys(table: str) -> set[str]:
+    prefix = table + "."
+    return {k[len(prefix) :] for k in KEYS if k.startswith(prefix)}
+
+
+"""Keys of a closed-loop scenario file read here beyond radopt.scenario.KEYS, the [sensors.*] /
+[estimator] tables of radopt.estimation.config and the settings tables (settings_tables):
+those MpcScenario and Phase declare, and the [[failures]] and [limits] keys."""
 
 
 def load_scenario(
@@ -281,25 +323,12 @@ def load_scenario(
         overrides,
     )
     pr = root.sub("problem")
-    pr.unknown_keys(
-        {
-            "name",
-            "spacecraft",
-            "dt_s",
-            "duration_s",
-            "hold_window_s",
-            "allocator",
-            "late_fraction",
-            "seed",
-            "max_error_deg",
-            "command_latency_s",
-        }
-    )
+    pr.unknown_keys(_table_keys("problem") | {"spacecraft"})
     sc = resolve_spacecraft(pr, path.parent)
     # the limits in force: [limits] here over the spacecraft file's over the one default;
     # every controller, the allocator and the inner loop read them from the model's spacecraft
     lim = root.sub("limits", required=False)
-    lim.unknown_keys({"dT_max_K", "power_max_W", "current_max_A", "knudsen"})
+    lim.unknown_keys(_table_keys("limits"))
     sc = effective_limits(lim, KEYS, sc)
     dist = read_disturbances(root)
     model = AttitudeModel(sc, actuator="thermal", controls="pair", srp=dist.srp)
@@ -345,7 +374,7 @@ def load_scenario(
     q0, w0 = read_initial(root)
     phases = []
     for ph in root.items("phases"):
-        ph.unknown_keys({"t_s", "type", "axis", "angle_deg", "rate_rpm", "label"})
+        ph.unknown_keys(Phase.key_names())
         kind = ph.key(KEYS, "phases.type")
         axis = ph.key(KEYS, "phases.axis")
         if not np.linalg.norm(axis) >= 1e-9:
@@ -361,7 +390,11 @@ def load_scenario(
         t_ph = ph.key(KEYS, "phases.t_s")
         if t_ph > file_dur:
             raise ph.fail("t_s", f"{t_ph!r} s is after the end of the run ({file_dur:g} s)")
-        phases.append(Phase(t_ph, ref, ph.key(KEYS, "phases.label", kind)))
+        phases.append(
+            _in_file(
+                root.fname, Phase, t_start_s=t_ph, reference=ref, label=ph.string("label", kind)
+            )
+        )
     phases.sort(key=lambda p: p.t_start_s)
     legacy = {"attitude_noise_arcsec", "rate_noise_radps", "delay_steps"}
     sensors = read_sensor_config(root, allowed_extra_keys=legacy)
@@ -384,7 +417,7 @@ def load_scenario(
                 )
     fails = []
     for f in root.items("failures") if root.has("failures") else []:
-        f.unknown_keys({"t_s", "pair"})
+        f.unknown_keys(_table_keys("failures"))
         pair = f.key(KEYS, "failures.pair")
         if pair >= sc.n_pairs:
             raise f.fail(
@@ -448,8 +481,10 @@ def load_scenario(
     )
     tq = root.sub("torque", required=False)
     act = root.sub("actuator", required=False)
-    act.unknown_keys({"dac_bits"})
-    return MpcScenario(
+    act.unknown_keys(_table_keys("actuator"))
+    return _in_file(
+        root.fname,
+        MpcScenario,
         dac_bits=act.key(KEYS, "actuator.dac_bits"),
         pointing=_pointing(root, sensors),
         control_filter=_control_filter(root, est_cfg.type),
@@ -477,11 +512,19 @@ def load_scenario(
         seed=pr.key(KEYS, "problem.seed"),
         sensors=sensors,
         estimator=est_cfg,
-        command_latency_s=_latency(pr, dt),
+        command_latency_s=pr.key(KEYS, "problem.command_latency_s"),
         max_error_rad=np.radians(pr.key(KEYS, "problem.max_error_deg")),
         limits=limits_report(sc, {"knudsen": (list(nmpc.knudsen), kn_src)}),
         input_files=tuple(p for p in (path, Path(sc.source)) if str(p)),
     )
+
+
+def _in_file(fname: str, cls: type, **values) -> Any:
+    """cls(**values), its InputError (naming the key) prefixed by the file name."""
+    try:
+        return cls(**values)
+    except InputError as exc:
+        raise InputError(f"{fname}: {exc}") from None
 
 
 def dT_knowledge_K(estimator_type: str, sensors: SensorConfig) -> float:
@@ -551,11 +594,3 @@ def _allocator(pr) -> str:
     if name not in names:
         raise pr.fail("allocator", f"unknown method {name!r}; installed: {', '.join(names)}")
     return name
-
-
-def _latency(pr, dt: float) -> float:
-    """[problem] command_latency_s: at most 10 control intervals."""
-    lat = pr.key(KEYS, "problem.command_latency_s")
-    if lat > 10.0 * dt:
-        raise pr.fail("command_latency_s", f"must be <= 10 dt_s = {10.0 * dt:g} s, got {lat!r}")
-    return lat

@@ -12,7 +12,7 @@ from typing import Any, ClassVar
 
 from radopt.config import Key
 from radopt.errors import InputError
-from radopt.settings import Settings, is_number, setting
+from radopt.settings import Settings, is_number, optional_number, setting
 from radopt.units import ARCSEC_RAD
 
 DEFAULT_MODEL_DT_S = 1.0
@@ -30,16 +30,13 @@ def default_model_dt_s(dt_s: float) -> float:
 
 def _spacecraft_limit(meaning: str, unit: str, hi: float) -> Any:
     """A limit the NMPC takes from [limits] (None: the spacecraft's), set by code only."""
-    return setting(
-        None,
+    return optional_number(
         f"{meaning} (None: the spacecraft's)",
         unit,
-        kind="number",
         lo=0.0,
         hi=hi,
         lo_open=True,
         toml=None,
-        optional=True,
     )
 
 

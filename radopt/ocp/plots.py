@@ -48,7 +48,7 @@ def plot_ocp(p, res, traj, out_dir: str | Path) -> list[Path]:
     ax.set_ylabel("body rate [rad/s]")
     ax.legend(fontsize=8)
     ax = axes[1, 0]
-    tq = traj.outputs["torque_Nm"] if thermal else np.repeat(res.u, p.resim_substeps, axis=0)
+    tq = traj.outputs["torque_Nm"] if thermal else np.repeat(res.u, p.grid.resim_substeps, axis=0)
     tt = tr if thermal else tr[:-1]
     for i, lab in enumerate("xyz"):
         ax.plot(tt, tq[:, i] * 1e6, label=f"τ{lab}")

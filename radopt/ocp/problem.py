@@ -6,211 +6,265 @@ import contextlib
 import io
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 
-from radopt.config import Key
+from radopt.config import Key, TomlReader
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
 from radopt.dynamics.quaternion import check_unit_quaternion, quat_from_axis_angle, quat_multiply
 from radopt.errors import InputError
 from radopt.scenario import (
-    LIMIT_KEYS,
+    AXIS_KEY,
     Disturbances,
     open_problem,
     read_disturbances,
     resolve_spacecraft,
 )
+from radopt.settings import REQUIRED, Settings, optional_number, setting, setting_like
 from radopt.spacecraft.geometry import effectiveness_matrix_Nm_per_K, max_torque_along
-from radopt.spacecraft.model import Spacecraft
+from radopt.spacecraft.model import Limits, Spacecraft
 
 OBJECTIVES = ("min_time", "min_energy", "min_peak_power")
 MANEUVERS = ("slew", "spinup")
 RPM = 2 * np.pi / 60
 
-KEYS: dict[str, Key] = {
-    # [problem]
-    "problem.name": Key("string", "name in outputs", doc_default="the file's stem"),
-    "problem.actuator": Key(
-        "choice",
-        "vane thermal model, or an ideal box-limited body torque",
-        default="thermal",
-        options=("thermal", "ideal"),
-    ),
-    "problem.objective": Key(
-        "choice",
-        "what is minimised (the last two need final_time_s)",
-        default="min_time",
-        options=OBJECTIVES,
-    ),
-    "problem.final_time_s": Key(
-        "number",
-        "fixed manoeuvre time (min_energy, min_peak_power)",
-        "s",
-        0.0,
-        1e5,
-        "none",
-        lo_open=True,
-    ),
-    # a time too short for the actuators is answered by the feasibility pre-check (exit 1)
-    "problem.max_time_s": Key(
-        "number", "upper bound on the manoeuvre time", "s", 0.0, 1e5, 3600.0, lo_open=True
-    ),
-    "problem.eigenaxis": Key("boolean", "constrain a slew to its eigenaxis", default=False),
-    "problem.compare_eigenaxis": Key(
-        "boolean", "solve a slew free and on the eigenaxis, report both", default=False
-    ),
-    # [maneuver]
-    "maneuver.type": Key(
-        "choice", "rest-to-rest slew or spin-up", default="slew", options=MANEUVERS
-    ),
-    "maneuver.axis": Key(
-        "vector",
-        "slew or spin axis, body frame at q0 (normalised; not zero)",
-        "1",
-        -1e3,
-        1e3,
-        [0.0, 0.0, 1.0],
-        n=3,
-    ),
-    "maneuver.angle_deg": Key(
-        "number", "slew angle (when q_target is not given)", "deg", -360.0, 360.0, "required"
-    ),
-    "maneuver.rate_rpm": Key(
-        "number", "spin-up target rate", "rpm", 0.0, 60.0, "required", lo_open=True
-    ),
-    "maneuver.q0": Key(
-        "vector",
-        "initial attitude quaternion, scalar first (unit)",
-        "1",
-        -1.0,
-        1.0,
-        [1, 0, 0, 0],
-        n=4,
-    ),
-    "maneuver.w0_radps": Key(
-        "vector", "initial body rate", "rad/s", -1.0, 1.0, [0.0, 0.0, 0.0], n=3
-    ),
-    "maneuver.q_target": Key(
-        "vector",
-        "target attitude quaternion (slews; instead of axis and angle_deg)",
-        "1",
-        -1.0,
-        1.0,
-        "axis and angle_deg",
-        n=4,
-    ),
-    # [limits] (defaults: the spacecraft's)
-    **LIMIT_KEYS,
-    "limits.torque_max_Nm": Key(
-        "vector",
+_SPACECRAFTS = "the spacecraft's"
+
+
+@dataclass(frozen=True)
+class OcpLimits(Settings):
+    """Path limits of an OCP file's [limits] (SI). knudsen = (low, high) band on every pair's
+    gas state; torque_max_Nm the ideal actuator's box; margin the share the NLP tightens every
+    limit by. The first three are declared as the spacecraft's Limits are."""
+
+    TABLE: ClassVar[str] = "limits"
+    DISPERSIBLE: ClassVar[bool] = False
+
+    dT_max_K: float = setting_like(Limits, "dT_max_K", default=REQUIRED, doc_default=_SPACECRAFTS)
+    power_max_W: float = setting_like(
+        Limits, "power_max_W", default=REQUIRED, doc_default=_SPACECRAFTS
+    )
+    current_max_A: float = setting_like(
+        Limits, "current_max_A", default=REQUIRED, doc_default=_SPACECRAFTS, optional=False
+    )
+    torque_max_Nm: np.ndarray = setting(
+        REQUIRED,
         "ideal actuator's torque box",
         "N m",
-        0.0,
-        1.0,
-        "the spacecraft's pure-axis authority at dT_max_K (radopt geometry)",
-        n=3,
+        lo=0.0,
+        hi=1.0,
         lo_open=True,
-    ),
-    "limits.margin": Key("number", "share the NLP tightens every limit by", "1", 0.0, 0.2, 0.005),
-    # [grid]
-    "grid.intervals": Key("integer", "control intervals", "", 2, 1000, 40, ceiling=True),
-    "grid.substeps": Key("integer", "RK4 steps per interval", "", 1, 20, 4, ceiling=True),
-    "grid.method": Key(
-        "choice",
-        "transcription",
-        default="multiple_shooting",
-        options=("multiple_shooting", "collocation"),
-    ),
-    "grid.resim_substeps": Key(
-        "integer",
+        kind="vector",
+        n=3,
+        array=True,
+        doc_default="the spacecraft's pure-axis authority at dT_max_K (radopt geometry)",
+    )
+    knudsen: tuple[float, float] = setting(
+        (1e-3, 10.0),
+        "band [low, high] on every pair's Knudsen number (low < high)",
+        "1",
+        lo=1e-6,
+        hi=1e6,
+    )
+    margin: float = setting(0.005, "share the NLP tightens every limit by", "1", lo=0.0, hi=0.2)
+
+    def check(self) -> None:
+        lo, hi = self.knudsen
+        if not 0 < lo < hi:
+            raise InputError(f"limits.knudsen: need 0 < low < high, got {list(self.knudsen)}")
+
+
+@dataclass(frozen=True)
+class GridSettings(Settings):
+    """The transcription of an OCP file's [grid]."""
+
+    TABLE: ClassVar[str] = "grid"
+    DISPERSIBLE: ClassVar[bool] = False
+
+    intervals: int = setting(40, "control intervals", "", lo=2, hi=1000, ceiling=True)
+    substeps: int = setting(4, "RK4 steps per interval", "", lo=1, hi=20, ceiling=True)
+    method: str = setting(
+        "multiple_shooting", "transcription", options=("multiple_shooting", "collocation")
+    )
+    resim_substeps: int = setting(
+        10,
         "plant output samples per interval in the re-simulation",
         "",
-        1,
-        1000,
-        10,
+        lo=1,
+        hi=1000,
         ceiling=True,
-    ),
-    "grid.threads": Key("integer", "threads (0: one per CPU)", "", 0, 256, 1, ceiling=True),
-    "grid.thermal_lag_s": Key(
-        "number", "thermal lag used by the time guess", "s", 0.0, 1e4, "from the spacecraft"
-    ),
-    # [solver]: IPOPT options, passed on; these are range-checked here
-    "solver.max_iter": Key("integer", "IPOPT iterations", "", 0, 100_000, 1000, ceiling=True),
-    "solver.print_level": Key(
-        "integer",
+    )
+    threads: int = setting(1, "threads (0: one per CPU)", "", lo=0, hi=256, ceiling=True)
+    thermal_lag_s: float | None = optional_number(
+        "thermal lag used by the time guess",
+        "s",
+        lo=0.0,
+        hi=1e4,
+        doc_default="from the spacecraft",
+    )
+
+    @property
+    def workers(self) -> int:
+        """Threads the interval function is mapped over (threads, or one per CPU for 0)."""
+        return self.threads or (os.cpu_count() or 1)
+
+
+@dataclass(frozen=True)
+class SolverSettings(Settings):
+    """An OCP file's [solver]: IPOPT options passed on (`ipopt`, each checked by IPOPT when
+    read from a file), the ones declared here range-checked, and radopt's own keys."""
+
+    TABLE: ClassVar[str] = "solver"
+    DISPERSIBLE: ClassVar[bool] = False
+
+    max_iter: int = setting(1000, "IPOPT iterations", "", lo=0, hi=100_000, ceiling=True)
+    print_level: int = setting(
+        0,
         "IPOPT terminal output: must stay 0 (it would corrupt --json); the log file "
         "(<out>/ipopt.log) takes file_print_level",
         "",
-        0,
-        0,
-        0,
-    ),
-    "solver.file_print_level": Key("integer", "detail of <out>/ipopt.log", "", 0, 12, 5),
-    "solver.compiled": Key(
-        "boolean",
+        lo=0,
+        hi=0,
+        hint=": IPOPT's terminal output would corrupt --json; set file_print_level (0..12) for "
+        "the detail of <out>/ipopt.log",
+    )
+    file_print_level: int = setting(5, "detail of <out>/ipopt.log", "", lo=0, hi=12)
+    compiled: bool = setting(
+        True,
         "radopt's own key: the NLP's Jacobian and Hessian by compiled, structure-exploiting "
         "functions (false: CasADi's own, the reference route; `radopt solve --uncompiled`)",
-        default=True,
-    ),
-    "solver.max_wall_time_s": Key(
-        "number",
+    )
+    max_wall_time_s: float | None = optional_number(
         "wall-clock limit of each IPOPT solve (IPOPT max_wall_time; `radopt solve "
         "--time-limit` overrides): reached, the result is not_converged",
         "s",
-        0.0,
-        1e7,
-        "none",
+        lo=0.0,
+        hi=1e7,
         lo_open=True,
-    ),
-}
-"""Every key of an OCP file beyond radopt.scenario.KEYS (docs/keys.md)."""
+        doc_default="none",
+    )
+    ipopt: tuple[tuple[str, Any], ...] = ()  # the other IPOPT options, as (name, value)
+
+    def normalise(self) -> None:
+        if isinstance(self.ipopt, dict):
+            object.__setattr__(self, "ipopt", tuple(self.ipopt.items()))
+
+    def check(self) -> None:
+        declared = self.key_names()
+        for name, _ in self.ipopt:
+            if name in declared:
+                raise InputError(
+                    f"solver.{name}: a declared [solver] key, give it as SolverSettings.{name}"
+                )
+
+    @property
+    def options(self) -> dict[str, Any]:
+        """The IPOPT options to pass on: the declared ones, then the others by name."""
+        out = {
+            "max_iter": self.max_iter,
+            "print_level": self.print_level,
+            "file_print_level": self.file_print_level,
+        }
+        out.update(self.ipopt)
+        return out
 
 
 @dataclass(frozen=True)
-class OcpLimits:
-    """Path limits (SI). knudsen = (low, high) band on every pair's gas state."""
+class OcpProblem(Settings):
+    """One slew or spin-up to optimise: the spacecraft and model, the manoeuvre, the
+    objective, and the file's [limits], [grid] and [solver] as checked settings."""
 
-    dT_max_K: float
-    power_max_W: float
-    current_max_A: float
-    knudsen: tuple[float, float]
-    torque_max_Nm: np.ndarray  # ideal actuator only
-    margin: float  # limits are tightened by this fraction in the NLP
-
-
-@dataclass(frozen=True)
-class OcpProblem:
-    """One slew or spin-up to optimise."""
+    TABLE: ClassVar[str] = "problem"
+    DISPERSIBLE: ClassVar[bool] = False
+    EXTRA_KEYS: ClassVar[dict[str, Key]] = {
+        "name": Key("string", "name in outputs", doc_default="the file's stem"),
+        "actuator": Key(
+            "choice",
+            "vane thermal model, or an ideal box-limited body torque",
+            default="thermal",
+            options=("thermal", "ideal"),
+        ),
+    }
 
     name: str
     spacecraft: Spacecraft
     model: AttitudeModel
     params: ModelParams
     disturbances: Disturbances
-    maneuver: str
-    objective: str
-    q0: np.ndarray
-    w0_radps: np.ndarray
-    q_target: np.ndarray
-    w_target_radps: np.ndarray
-    final_time_s: float | None  # fixed-time objectives
-    max_time_s: float
+    q_target: np.ndarray  # target attitude quaternion (unit)
+    w_target_radps: np.ndarray  # target body rate, rad/s
     limits: OcpLimits
-    intervals: int
-    substeps: int
-    method: str
-    eigenaxis: bool
-    compare_eigenaxis: bool
-    solver_options: dict
-    resim_substeps: int
-    threads: int = 1  # threads the interval function is mapped over ([grid] threads)
-    thermal_lag_s: float | None = None  # time-guess lag, s ([grid]); None: from the spacecraft
-    time_limit_s: float | None = None  # IPOPT wall-clock limit ([solver] max_wall_time_s)
-    compiled: bool = True  # compiled structured derivatives ([solver] compiled; solve_ocp)
+    objective: str = setting(
+        "min_time", "what is minimised (the last two need final_time_s)", options=OBJECTIVES
+    )
+    final_time_s: float | None = optional_number(
+        "fixed manoeuvre time (min_energy, min_peak_power)",
+        "s",
+        lo=0.0,
+        hi=1e5,
+        lo_open=True,
+        doc_default="none",
+    )
+    # a time too short for the actuators is answered by the feasibility pre-check (exit 1)
+    max_time_s: float = setting(
+        3600.0, "upper bound on the manoeuvre time", "s", lo=0.0, hi=1e5, lo_open=True
+    )
+    eigenaxis: bool = setting(False, "constrain a slew to its eigenaxis")
+    compare_eigenaxis: bool = setting(False, "solve a slew free and on the eigenaxis, report both")
+    maneuver: str = setting(
+        "slew", "rest-to-rest slew or spin-up", options=MANEUVERS, toml="maneuver.type"
+    )
+    q0: np.ndarray = setting(
+        (1.0, 0.0, 0.0, 0.0),
+        "initial attitude quaternion, scalar first (unit)",
+        "1",
+        lo=-1.0,
+        hi=1.0,
+        array=True,
+        toml="maneuver.q0",
+    )
+    w0_radps: np.ndarray = setting(
+        (0.0, 0.0, 0.0),
+        "initial body rate",
+        "rad/s",
+        lo=-1.0,
+        hi=1.0,
+        array=True,
+        toml="maneuver.w0_radps",
+    )
+    grid: GridSettings = GridSettings()
+    solver: SolverSettings = SolverSettings()
     source: str = ""  # the problem file read (summary.json's limits and provenance)
+
+    def check(self) -> None:
+        object.__setattr__(self, "q0", check_unit_quaternion("maneuver.q0", self.q0))
+        if self.objective != "min_time" and self.final_time_s is None:
+            raise InputError(
+                f"problem.final_time_s: objective {self.objective!r} needs a fixed final_time_s"
+            )
+        if self.objective == "min_peak_power" and self.model.actuator == "ideal":
+            # the ideal actuator draws no power: the peak-power objective is unbounded below
+            raise InputError(
+                "problem.objective: min_peak_power needs the thermal actuator (the ideal one "
+                'draws no power); use min_time or min_energy with actuator = "ideal"'
+            )
+        if self.maneuver == "spinup" and self.eigenaxis:
+            raise InputError("problem.eigenaxis: applies to slews only")
+
+    def with_(self, **changes: Any) -> OcpProblem:
+        """A copy with fields changed; [grid] and [solver] fields by their own names
+        (intervals=12, max_wall_time_s=60.0), each checked as the file's are."""
+        grid = {k: changes.pop(k) for k in list(changes) if k in _GRID_FIELDS}
+        solver = {k: changes.pop(k) for k in list(changes) if k in _SOLVER_FIELDS}
+        if grid:
+            changes["grid"] = replace(self.grid, **grid)
+        if solver:
+            changes["solver"] = replace(self.solver, **solver)
+        return replace(self, **changes)
 
     @property
     def rotation_angle_rad(self) -> float:
@@ -229,6 +283,37 @@ class OcpProblem:
         return v / n if n > 1e-15 else np.array([1.0, 0.0, 0.0])
 
 
+_GRID_FIELDS = {f.name for f in fields(GridSettings)}
+_SOLVER_FIELDS = {f.name for f in fields(SolverSettings)}
+
+KEYS: dict[str, Key] = {
+    **{k: v for k, v in OcpProblem.keys().items() if k.startswith("problem.")},
+    **{k: v for k, v in OcpProblem.keys().items() if k.startswith("maneuver.")},
+    "maneuver.axis": AXIS_KEY,
+    "maneuver.angle_deg": Key(
+        "number", "slew angle (when q_target is not given)", "deg", -360.0, 360.0, "required"
+    ),
+    "maneuver.rate_rpm": Key(
+        "number", "spin-up target rate", "rpm", 0.0, 60.0, "required", lo_open=True
+    ),
+    "maneuver.q_target": Key(
+        "vector",
+        "target attitude quaternion (slews; instead of axis and angle_deg)",
+        "1",
+        -1.0,
+        1.0,
+        "axis and angle_deg",
+        n=4,
+    ),
+    **OcpLimits.keys(),
+    **GridSettings.keys(),
+    **SolverSettings.keys(),
+}
+"""Every key of an OCP file beyond radopt.scenario.KEYS (docs/keys.md): those the problem's
+settings declare (OcpProblem, OcpLimits, GridSettings, SolverSettings) and the ones the loader
+reads to derive the target."""
+
+
 def axis_authority_Nm(sc: Spacecraft, dT_max_K: float) -> np.ndarray:
     """Largest pure torque about each body axis with every pair within +-dT_max_K, N m (an
     LP over the effectiveness matrix: radopt.spacecraft.geometry.max_torque_along)."""
@@ -238,6 +323,20 @@ def axis_authority_Nm(sc: Spacecraft, dT_max_K: float) -> np.ndarray:
     return np.array([max_torque_along(B, umax, e) for e in np.eye(3)])
 
 
+def _table_keys(table: str) -> set[str]:
+    prefix = table + "."
+    return {k[len(prefix) :] for k in KEYS if k.startswith(prefix)}
+
+
+def _built(fname: str, cls: type, values: dict[str, Any]) -> Any:
+    """cls(**values) with its InputError prefixed by the file name (a settings object checks
+    itself on construction and names the key; the file adds where it came from)."""
+    try:
+        return cls(**values)
+    except InputError as exc:
+        raise InputError(f"{fname}: {exc}") from None
+
+
 def load_ocp(path: str | Path) -> OcpProblem:
     """Read and validate an OCP problem file (see problems/slew_90deg.toml)."""
     root, path = open_problem(
@@ -245,36 +344,16 @@ def load_ocp(path: str | Path) -> OcpProblem:
     )
     fname = root.fname
     pr = root.sub("problem")
-    pr.unknown_keys(
-        {
-            "name",
-            "spacecraft",
-            "actuator",
-            "objective",
-            "final_time_s",
-            "max_time_s",
-            "compare_eigenaxis",
-            "eigenaxis",
-        }
-    )
+    pr.unknown_keys(_table_keys("problem") | {"spacecraft"})
     sc = resolve_spacecraft(pr, path.parent)
     actuator = pr.key(KEYS, "problem.actuator")
-    objective = pr.key(KEYS, "problem.objective")
-    if objective == "min_peak_power" and actuator == "ideal":
-        # the ideal actuator draws no power: the peak-power objective is unbounded below
-        raise pr.fail(
-            "objective",
-            "min_peak_power needs the thermal actuator (the ideal one draws no power); "
-            'use min_time or min_energy with actuator = "ideal"',
-        )
     dist = read_disturbances(root)
     model = AttitudeModel(sc, actuator=actuator, controls="pair", srp=dist.srp)
     params = dist.params_at(model.nominal_params(), 0.0)
     mv = root.sub("maneuver")
-    mv.unknown_keys({"type", "axis", "angle_deg", "rate_rpm", "q0", "w0_radps", "q_target"})
+    mv.unknown_keys(_table_keys("maneuver"))
     kind = mv.key(KEYS, "maneuver.type")
     q0 = check_unit_quaternion(f"{fname}: maneuver.q0", mv.key(KEYS, "maneuver.q0"))
-    w0 = mv.key(KEYS, "maneuver.w0_radps")
     axis = mv.key(KEYS, "maneuver.axis")
     if not np.linalg.norm(axis) >= 1e-9:
         raise mv.fail("axis", f"must be a non-zero vector, got {axis.tolist()}")
@@ -295,83 +374,57 @@ def load_ocp(path: str | Path) -> OcpProblem:
     if np.dot(qt, q0) < 0:
         qt = -qt  # the short way round
     lim = root.sub("limits", required=False)
-    lim.unknown_keys(
-        {"dT_max_K", "power_max_W", "current_max_A", "knudsen", "torque_max_Nm", "margin"}
-    )
-    kn = lim.key(KEYS, "limits.knudsen")
-    if not 0 < kn[0] < kn[1]:
-        raise lim.fail("knudsen", f"need 0 < low < high, got {kn.tolist()}")
+    lim.unknown_keys(_table_keys("limits"))
     dT_max = lim.key(KEYS, "limits.dT_max_K", sc.limits.dT_max_K)
     if lim.has("torque_max_Nm"):
         tau_box = lim.key(KEYS, "limits.torque_max_Nm", None)
     else:  # the ideal actuator as strong as this spacecraft's vanes
         tau_box = axis_authority_Nm(sc, dT_max)
-    limits = OcpLimits(
-        dT_max_K=dT_max,
-        power_max_W=lim.key(KEYS, "limits.power_max_W", sc.limits.power_max_W),
-        current_max_A=lim.key(KEYS, "limits.current_max_A", sc.current_max_A),
-        knudsen=(float(kn[0]), float(kn[1])),
-        torque_max_Nm=tau_box,
-        margin=lim.key(KEYS, "limits.margin"),
-    )
+    limit_values = {
+        "dT_max_K": dT_max,
+        "power_max_W": lim.key(KEYS, "limits.power_max_W", sc.limits.power_max_W),
+        "current_max_A": lim.key(KEYS, "limits.current_max_A", sc.current_max_A),
+        "knudsen": lim.key(KEYS, "limits.knudsen"),
+        "torque_max_Nm": tau_box,
+        "margin": lim.key(KEYS, "limits.margin"),
+    }
+    limits = _built(fname, OcpLimits, limit_values)
     check_current_limit(lim, sc, limits.current_max_A)
-    grid = root.sub("grid", required=False)
-    grid.unknown_keys(
-        {"intervals", "substeps", "method", "resim_substeps", "threads", "thermal_lag_s"}
-    )
-    N = grid.key(KEYS, "grid.intervals")
-    M = grid.key(KEYS, "grid.substeps")
-    threads = grid.key(KEYS, "grid.threads") or (os.cpu_count() or 1)
-    method = grid.key(KEYS, "grid.method")
+    grid = GridSettings.read(root.sub("grid", required=False))
     sol = root.sub("solver", required=False)
-    opts = {k: v for k, v in sol.data.items() if k not in ("max_wall_time_s", "compiled")}
-    compiled = sol.key(KEYS, "solver.compiled")
-    time_limit = (
-        sol.key(KEYS, "solver.max_wall_time_s", None) if sol.has("max_wall_time_s") else None
-    )
-    if sol.has("print_level") and sol.data["print_level"] != 0:
-        raise sol.fail(
-            "print_level",
-            f"must be 0, got {sol.data['print_level']!r}: IPOPT's terminal output would corrupt "
-            "--json; set file_print_level (0..12) for the detail of <out>/ipopt.log",
-        )
-    for key in ("max_iter", "print_level", "file_print_level"):
-        if sol.has(key):
-            sol.key(KEYS, f"solver.{key}")
-    check_ipopt_options(sol, opts)
-    final_time = pr.key(KEYS, "problem.final_time_s", None) if pr.has("final_time_s") else None
-    if objective != "min_time" and final_time is None:
-        raise pr.fail("final_time_s", f"objective {objective!r} needs a fixed final_time_s")
-    return OcpProblem(
-        name=pr.string("name", path.stem),
-        source=str(path),
-        spacecraft=sc,
-        model=model,
-        params=params,
-        disturbances=dist,
-        maneuver=kind,
-        objective=objective,
-        q0=q0,
-        w0_radps=w0,
-        q_target=qt,
-        w_target_radps=wt,
-        final_time_s=final_time,
-        max_time_s=pr.key(KEYS, "problem.max_time_s"),
-        limits=limits,
-        intervals=N,
-        substeps=M,
-        method=method,
-        eigenaxis=pr.key(KEYS, "problem.eigenaxis"),
-        compare_eigenaxis=pr.key(KEYS, "problem.compare_eigenaxis"),
-        solver_options=opts,
-        resim_substeps=grid.key(KEYS, "grid.resim_substeps"),
-        threads=threads,
-        thermal_lag_s=(
-            grid.key(KEYS, "grid.thermal_lag_s", None) if grid.has("thermal_lag_s") else None
+    declared = SolverSettings.key_names()
+    own = TomlReader(fname, {k: v for k, v in sol.data.items() if k in declared}, sol.path)
+    extra = {k: v for k, v in sol.data.items() if k not in declared}
+    solver = SolverSettings.read(own, ipopt=extra)
+    check_ipopt_options(sol, {k: v for k, v in sol.data.items() if k not in _RADOPT_SOLVER_KEYS})
+    values = {
+        "name": pr.string("name", path.stem),
+        "source": str(path),
+        "spacecraft": sc,
+        "model": model,
+        "params": params,
+        "disturbances": dist,
+        "maneuver": kind,
+        "objective": pr.key(KEYS, "problem.objective"),
+        "q0": q0,
+        "w0_radps": mv.key(KEYS, "maneuver.w0_radps"),
+        "q_target": qt,
+        "w_target_radps": wt,
+        "final_time_s": (
+            pr.key(KEYS, "problem.final_time_s", None) if pr.has("final_time_s") else None
         ),
-        time_limit_s=time_limit,
-        compiled=compiled,
-    )
+        "max_time_s": pr.key(KEYS, "problem.max_time_s"),
+        "limits": limits,
+        "eigenaxis": pr.key(KEYS, "problem.eigenaxis"),
+        "compare_eigenaxis": pr.key(KEYS, "problem.compare_eigenaxis"),
+        "grid": grid,
+        "solver": solver,
+    }
+    return _built(fname, OcpProblem, values)
+
+
+_RADOPT_SOLVER_KEYS = ("max_wall_time_s", "compiled")
+"""[solver] keys that are radopt's own, not IPOPT options."""
 
 
 COMMON_IPOPT_OPTIONS = (
@@ -479,13 +532,3 @@ def check_current_limit(lim, sc: Spacecraft, current_max_A: float) -> None:
         raise lim.fail(
             "current_max_A", f"{current_max_A!r} A exceeds the weakest TED's rating {rating:g} A"
         )
-
-
-def check_problem(p: OcpProblem) -> None:
-    """Raise InputError on combinations that cannot be solved as stated."""
-    if p.maneuver == "spinup" and p.eigenaxis:
-        raise InputError(f"{p.name}: eigenaxis applies to slews only")
-    if p.objective == "min_peak_power" and p.model.actuator == "ideal":
-        raise InputError(f"{p.name}: objective min_peak_power needs the thermal actuator")
-    if p.threads < 1:
-        raise InputError(f"{p.name}: threads must be >= 1, got {p.threads!r}")

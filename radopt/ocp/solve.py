@@ -21,7 +21,7 @@ from radopt.ocp.feasibility import (
     time_budget_note,
     time_lower_bound,
 )
-from radopt.ocp.problem import OcpProblem, check_problem
+from radopt.ocp.problem import OcpProblem
 from radopt.ocp.progress import SolveProgress, attach_progress
 from radopt.ocp.structured import (
     IntervalDerivatives,
@@ -46,8 +46,7 @@ ARCSEC_PER_RAD = 180 / np.pi * 3600
 IPOPT_DEFAULTS: dict[str, Any] = {
     "tol": 1e-8,
     "acceptable_tol": 1e-6,
-    "max_iter": 1000,
-    "print_level": 0,
+    "print_level": 0,  # never IPOPT's terminal output (it would corrupt --json)
     "sb": "yes",
     # physical limits are tiny in SI; scaled variables plus no bound relaxation keep them hard
     "bound_relax_factor": 0.0,
@@ -189,12 +188,11 @@ class OcpResult:
 
 def _ipopt_options(p: OcpProblem, log_file: Path | None) -> dict:
     opts = dict(IPOPT_DEFAULTS)
-    opts.update({k: v for k, v in p.solver_options.items()})
-    if p.time_limit_s is not None:
-        opts["max_wall_time"] = float(p.time_limit_s)
+    opts.update(p.solver.options)  # [solver]: max_iter, file_print_level, ... (SolverSettings)
+    if p.solver.max_wall_time_s is not None:
+        opts["max_wall_time"] = float(p.solver.max_wall_time_s)
     if log_file is not None:
         opts["output_file"] = str(log_file)
-        opts.setdefault("file_print_level", 5)  # [solver] file_print_level wins
     return opts
 
 
@@ -332,7 +330,7 @@ def _start(
     val = sol.value if status.usable and sol is not None else tr.opti.debug.value
     T = float(val(tr.T))
     X = np.asarray(val(tr.X)).T
-    U = np.asarray(val(tr.U)).T.reshape(p.intervals, p.model.nu)
+    U = np.asarray(val(tr.U)).T.reshape(p.grid.intervals, p.model.nu)
     off = off_eigenaxis_rad(p, X) if p.maneuver == "slew" else nan
     return Start(
         guess,
@@ -400,7 +398,6 @@ def solve_ocp(
     Hessian by compiled, structure-exploiting functions (radopt.ocp.structured); False keeps
     CasADi's own (the reference route). Same NLP, same optimum.
     """
-    check_problem(p)
     if is_null_maneuver(p):
         return _result_without_solve(
             p,
@@ -426,7 +423,7 @@ def solve_ocp(
     t_min = None if bound is None else bound.lower_s
     free_slew = p.maneuver == "slew" and not eig
     axes = perpendicular_axes(p) if free_slew else ()
-    derivs, deriv_note = _derivatives(p, p.compiled if compiled is None else compiled)
+    derivs, deriv_note = _derivatives(p, p.solver.compiled if compiled is None else compiled)
     starts: list[Start] = []
     for k, axis in enumerate(axes or (None,)):
         # a free slew starts off the eigenaxis (its symmetric guess can be a stationary point);
@@ -434,7 +431,9 @@ def solve_ocp(
         # eigenaxis anyway: the better of the two is kept
         if k and not (starts[0].ok and starts[0].off_eigenaxis_rad < ON_EIGENAXIS_RAD):
             break
-        guess = None if axis is None else symmetry_breaking_guess(p, T_guess, p.intervals, axis)
+        guess = (
+            None if axis is None else symmetry_breaking_guess(p, T_guess, p.grid.intervals, axis)
+        )
         what = "eigenaxis" if axis is None else f"off-eigenaxis about {np.round(axis, 4).tolist()}"
         stage = ("eigenaxis" if eig else "solve") + (f", start {k + 1}" if axes else "")
         lf = log_file if (k == 0 or log_file is None) else _start_log(log_file, k)
@@ -453,7 +452,7 @@ def solve_ocp(
     wall = sum(s.wall for s in starts)
     iters = sum(s.iterations for s in starts)
     T, X, U = best.T, best.X, best.U
-    t = np.linspace(0.0, T, p.intervals + 1)
+    t = np.linspace(0.0, T, p.grid.intervals + 1)
     resim, resim_error = Resimulation(), None
     if ok:
         try:
@@ -465,7 +464,9 @@ def solve_ocp(
         diagnosis: tuple[str, ...] = (f"re-simulation on the plant failed: {resim_error}",)
     elif timed_out:
         limit = (
-            p.time_limit_s if p.time_limit_s is not None else p.solver_options.get("max_wall_time")
+            p.solver.max_wall_time_s
+            if p.solver.max_wall_time_s is not None
+            else p.solver.options.get("max_wall_time")
         )
         diagnosis = (
             f"time limit reached (not_converged): IPOPT stopped after {wall:.3g} s (limit "
@@ -615,7 +616,7 @@ def resimulate(
 ) -> Resimulation:
     """Fly the optimal command on the plant (CVODES) at resim_substeps per interval, then
     coast_s seconds with the currents off (coast_after; 0: no coast)."""
-    N, S = p.intervals, p.resim_substeps
+    N, S = p.grid.intervals, p.grid.resim_substeps
     plant = Plant(p.model, p.params, dt_s=T / N / S, quadratures=True)
     Uf = np.repeat(U, S, axis=0)
     x0 = p.model.initial_state(p.q0, p.w0_radps, p.params.sink_temperature_K)
@@ -670,8 +671,8 @@ def diagnose_limits(p: OcpProblem, T_guess: float) -> list[str]:
     tr = build(p, T_guess, elastic=True)
     opts = dict(IPOPT_DEFAULTS)
     opts["max_iter"] = 3000
-    if p.time_limit_s is not None:
-        opts["max_wall_time"] = float(p.time_limit_s)
+    if p.solver.max_wall_time_s is not None:
+        opts["max_wall_time"] = float(p.solver.max_wall_time_s)
     tr.opti.solver("ipopt", {"print_time": False, "error_on_fail": False}, opts)
     guard = InterruptGuard()
     with guard:

@@ -69,7 +69,7 @@ def constants_vector(p: OcpProblem, sc) -> np.ndarray:
     path_limits (4)). The model parameters stay numbers in the code: folded in, the compiled
     Hessian is a third smaller and faster than with them as inputs."""
 
-    return np.concatenate([sc.x_off, sc.x_sc, sc.u_sc, [1.0 / p.intervals], path_limits(p)])
+    return np.concatenate([sc.x_off, sc.x_sc, sc.u_sc, [1.0 / p.grid.intervals], path_limits(p)])
 
 
 def _n_constants(p: OcpProblem) -> int:
@@ -97,10 +97,10 @@ def _split_constants(p: OcpProblem, s):
 def _direct(p: OcpProblem, compile_it: bool) -> IntervalDerivatives:
     """J and H of the whole interval function by SX (ideal actuator, collocation)."""
 
-    degree = 3 if p.method == "collocation" else 0
+    degree = 3 if p.grid.method == "collocation" else 0
     ins, s = _symbols(p, degree)
     xo, xs, us, consts = _split_constants(p, s)
-    outs = interval_outputs(p, xo, xs, us, p.method, ins, consts)
+    outs = interval_outputs(p, xo, xs, us, p.grid.method, ins, consts)
     y = ca.vertcat(*[ca.vec(o) for o in outs])
     w = ca.vertcat(*ins)
     mu = ca.SX.sym("mu", y.numel())
@@ -134,7 +134,7 @@ def _thermal_split(p: OcpProblem):
     rb: (z_rb, T, stage torques, s) -> z_rb at the end. z_rb = scaled attitude and rate (7).
     """
 
-    m, M = p.model, p.substeps
+    m, M = p.model, p.grid.substeps
     rbs, ths = _split_slices(p)
     nx, nu, nr = m.nx, m.nu, rbs.stop
     zr, zt, v, T = ca.SX.sym("zr", nr), ca.SX.sym("zt", nx - nr), ca.SX.sym("v", nu), ca.SX.sym("T")
@@ -232,7 +232,7 @@ def _check_split(p: OcpProblem, th, rb) -> str:
 
     ins, s = _symbols(p, 0)
     xo, xs, us, consts = _split_constants(p, s)
-    ref = ca.Function("ref", [*ins, s], interval_outputs(p, xo, xs, us, p.method, ins, consts))
+    ref = ca.Function("ref", [*ins, s], interval_outputs(p, xo, xs, us, p.grid.method, ins, consts))
     rng = np.random.default_rng(1)
     m = p.model
     z = rng.uniform(-0.5, 0.5, m.nx)
@@ -290,7 +290,7 @@ def _split_assembly(p: OcpProblem, pieces) -> tuple[ca.Function, ca.Function]:
 def interval_derivatives(p: OcpProblem, compiled: bool = True) -> IntervalDerivatives:
     """The per-interval derivative functions of p's transcription, compiled when asked and a C
     compiler is found (otherwise interpreted, with the reason in note)."""
-    if p.model.actuator != "thermal" or p.method != "multiple_shooting":
+    if p.model.actuator != "thermal" or p.grid.method != "multiple_shooting":
         return _direct(p, compiled)
     try:
         th, rb, pieces = _split_pieces(p)

@@ -86,8 +86,8 @@ def thermal_lag_s(p: OcpProblem) -> float:
     """
     if p.model.actuator == "ideal":
         return 0.0
-    if p.thermal_lag_s is not None:
-        return p.thermal_lag_s
+    if p.grid.thermal_lag_s is not None:
+        return p.grid.thermal_lag_s
     tau = max(pair_time_constant_s(th) for th in spacecraft_thermal(p.spacecraft))
     return THERMAL_LAG_TIME_CONSTANTS * tau
 
@@ -256,7 +256,7 @@ def interval_outputs(
     so one library serves every phase, grid length and problem on the same spacecraft and
     sub-steps (the model parameters are compiled in: other parameters build another library).
     """
-    m, N, M = p.model, p.intervals, p.substeps
+    m, N, M = p.model, p.grid.intervals, p.grid.substeps
     z, v, T = ins[:3]
     x = xo + xs * z
     u = us * v
@@ -311,7 +311,7 @@ def interval_function(p: OcpProblem, sc: Scaling, method: str) -> tuple[ca.Funct
     if degree:
         ins.append(ca.SX.sym("zc", m.nx * degree))
     outs = interval_outputs(p, ca.DM(sc.x_off), ca.DM(sc.x_sc), ca.DM(sc.u_sc), method, ins)
-    npts = (p.substeps if not degree else degree) + 1
+    npts = (p.grid.substeps if not degree else degree) + 1
     return ca.Function("interval", ins, outs), npts, degree
 
 
@@ -330,7 +330,7 @@ def build(
     The final time's lower bound is 0.02 T_guess, lowered to t_min_s (a hard lower bound, see
     radopt.ocp.feasibility) when that is smaller, and always below max_time_s.
     """
-    m, N = p.model, p.intervals
+    m, N = p.model, p.grid.intervals
     sc = make_scaling(p, T_guess)
     opti = ca.Opti()
     Z = opti.variable(m.nx, N + 1)
@@ -380,8 +380,8 @@ def build(
     s_u = slack("current" if thermal else "torque")
     opti.subject_to(opti.bounded(-ub * (1 + s_u), ca.vec(V), ub * (1 + s_u)))
     # dynamics and path limits, one mapped interval function
-    fun, npts, degree = interval_function(p, sc, p.method)
-    fmap = fun.map(N, "thread", p.threads) if p.threads > 1 else fun.map(N)
+    fun, npts, degree = interval_function(p, sc, p.grid.method)
+    fmap = fun.map(N, "thread", p.grid.workers) if p.grid.workers > 1 else fun.map(N)
     Trow = ca.repmat(T, 1, N)
     if degree:
         Zc = opti.variable(m.nx * degree, N)

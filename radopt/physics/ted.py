@@ -12,25 +12,29 @@ resistance (Ohm), K thermal conductance (W/K). Standard TED equations (e.g. Rowe
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from radopt.physics import _backend as bk
+from radopt.settings import Settings, setting
 
 
 @dataclass(frozen=True)
-class TedParams:
-    """Parameters of one TED (defaults: a 17-couple module of the QC-17-1.0-2.5AS class)."""
+class TedParams(Settings):
+    """Parameters of one TED (defaults: a 17-couple module of the QC-17-1.0-2.5AS class).
 
-    seebeck_V_per_K: float = 6.3e-3
-    resistance_ohm: float = 0.52
-    conductance_W_per_K: float = 0.027
-    current_max_A: float = 2.8
+    The `ted = { ... }` table of a spacecraft file; checked on construction (CasADi symbols,
+    the design optimiser's, are not).
+    """
 
-    def __post_init__(self) -> None:
-        for name in ("seebeck_V_per_K", "resistance_ohm", "conductance_W_per_K", "current_max_A"):
-            bk.require_positive(name, getattr(self, name))
+    TABLE: ClassVar[str] = "ted"
+    DISPERSIBLE: ClassVar[bool] = False
+
+    seebeck_V_per_K: float = setting(6.3e-3, "TED Seebeck coefficient", "V/K", lo=1e-6, hi=1.0)
+    resistance_ohm: float = setting(0.52, "TED electrical resistance", "Ohm", lo=1e-4, hi=1e3)
+    conductance_W_per_K: float = setting(0.027, "TED thermal conductance", "W/K", lo=1e-5, hi=10.0)
+    current_max_A: float = setting(2.8, "TED current rating", "A", lo=1e-4, hi=100.0)
 
 
 def ted_heat_into_vane_W(

@@ -18,90 +18,28 @@ from radopt.physics.gas import Gas, get_gas
 from radopt.physics.knudsen import PAPER_BOUNDS
 from radopt.physics.ted import TedParams
 from radopt.problems import DEFAULT_SPACECRAFT_REF, PROBLEMS_DIR, resolve_problem
-from radopt.spacecraft.model import Limits, Spacecraft, Surface, Vane, VanePair
+from radopt.spacecraft.model import (
+    Limits,
+    Spacecraft,
+    Surface,
+    Vane,
+    VanePair,
+    check_inertia,
+)
 from radopt.spacecraft.thermal import pair_thermal, steady_pair_current_A
 
 DEFAULT_SPACECRAFT = PROBLEMS_DIR / DEFAULT_SPACECRAFT_REF
 
 _FACES = ("+x", "-x", "+y", "-y", "+z", "-z")
 
-# Allowed keys of every table (anything else is a typo and an error).
-_ROOT_KEYS = {"spacecraft", "surface", "limits", "thermal", "actuators"}
-_BODY_KEYS = {"name", "mass_kg", "inertia_kgm2", "com_offset_m", "dimensions_m"}
-_SURFACE_KEYS = {"specular", "diffuse", "cp_offset_m"}
-_LIMITS_KEYS = {"dT_max_K", "power_max_W", "current_max_A"}
-_THERMAL_KEYS = {"sink_temperature_K"}
-_VANE_KEYS = {
-    "length_m",
-    "width_m",
-    "thickness_m",
-    "gap_m",
-    "density_kg_per_m3",
-    "specific_heat_J_per_kgK",
-    "emissivity",
-}
-_TED_KEYS = {"seebeck_V_per_K", "resistance_ohm", "conductance_W_per_K", "current_max_A"}
 _PAIR_OVERRIDES = {"gas", "alpha", "pressure_Pa", "vane", "ted", "x", "beta"}
 _ACTUATOR_KEYS = {"face", "pairs"} | _PAIR_OVERRIDES
 _PAIR_KEYS = {"position_m", "direction"} | _PAIR_OVERRIDES
+_ROOT_KEYS = {"spacecraft", "surface", "limits", "thermal", "actuators"}
 
-_TED = TedParams()
 _PAIR_TABLE = "actuators[i] or actuators[i].pairs[j] (a pair's value wins)"
 
-KEYS: dict[str, Key] = {
-    # [spacecraft]
-    "spacecraft.name": Key("string", "name in outputs", doc_default="the file's stem"),
-    "spacecraft.mass_kg": Key("number", "total mass", "kg", 0.01, 1000.0),
-    "spacecraft.inertia_kgm2": Key(
-        "vector",
-        "inertia about the centre of mass: 3 principal values or a 3x3 array; symmetric, "
-        "positive definite, J1 + J2 >= J3; every entry and eigenvalue checked",
-        "kg m^2",
-        1e-6,
-        1e3,
-        n=3,
-    ),
-    "spacecraft.com_offset_m": Key(
-        "vector", "centre of mass from the geometric centre", "m", -1.0, 1.0, [0.0, 0.0, 0.0], n=3
-    ),
-    "spacecraft.dimensions_m": Key("vector", "box edge lengths", "m", 0.01, 10.0, n=3),
-    # [surface]
-    "surface.specular": Key("number", "specular fraction of sunlight", "1", 0.0, 1.0, 0.1),
-    "surface.diffuse": Key(
-        "number", "diffuse fraction (specular + diffuse <= 1)", "1", 0.0, 1.0, 0.3
-    ),
-    "surface.cp_offset_m": Key(
-        "vector",
-        "SRP centre of pressure from the centre of mass",
-        "m",
-        -1.0,
-        1.0,
-        [0.01, 0.0, 0.0],
-        n=3,
-    ),
-    # [limits]
-    "limits.dT_max_K": Key(
-        "number",
-        "per-pair |temperature difference| (the TEDs must hold it at the sink)",
-        "K",
-        1e-3,
-        50.0,
-        Limits.dT_max_K,
-    ),
-    "limits.power_max_W": Key("number", "total TED power", "W", 1e-6, 100.0, Limits.power_max_W),
-    "limits.current_max_A": Key(
-        "number",
-        "operating TED current limit (at most the weakest TED's rating)",
-        "A",
-        1e-4,
-        100.0,
-        "the weakest TED's current_max_A",
-    ),
-    # [thermal]
-    "thermal.sink_temperature_K": Key(
-        "number", "structure (sink) and gas temperature", "K", 100.0, 500.0, 293.15
-    ),
-    # [[actuators]]
+_ACTUATOR_KEY_TABLE: dict[str, Key] = {
     "actuators.face": Key("choice", "face the actuator sits on", options=_FACES),
     "actuators.gas": Key(
         "string", f'gas preset, e.g. "He/paper" (on {_PAIR_TABLE})', doc_default="required"
@@ -132,66 +70,41 @@ KEYS: dict[str, Key] = {
     "actuators.pairs.direction": Key(
         "vector", "unit force direction for dT > 0", "1", -1.0, 1.0, n=3
     ),
-    # vane = { ... } (on an actuator or a pair)
-    "vane.length_m": Key("number", "vane length", "m", 1e-3, 1.0),
-    "vane.width_m": Key("number", "vane width", "m", 1e-3, 1.0),
-    "vane.thickness_m": Key("number", "vane thickness", "m", 1e-6, 0.01),
-    "vane.gap_m": Key("number", "gap between the hot and cold vane", "m", 1e-6, 0.1),
-    "vane.density_kg_per_m3": Key("number", "vane density", "kg/m^3", 100.0, 25000.0, 2700.0),
-    "vane.specific_heat_J_per_kgK": Key(
-        "number", "vane specific heat", "J/(kg K)", 10.0, 5000.0, 900.0
-    ),
-    "vane.emissivity": Key("number", "vane emissivity", "1", 0.0, 1.0, 0.1),
-    # ted = { ... } (on an actuator or a pair)
-    "ted.seebeck_V_per_K": Key(
-        "number", "TED Seebeck coefficient", "V/K", 1e-6, 1.0, _TED.seebeck_V_per_K
-    ),
-    "ted.resistance_ohm": Key(
-        "number", "TED electrical resistance", "Ohm", 1e-4, 1e3, _TED.resistance_ohm
-    ),
-    "ted.conductance_W_per_K": Key(
-        "number", "TED thermal conductance", "W/K", 1e-5, 10.0, _TED.conductance_W_per_K
-    ),
-    "ted.current_max_A": Key("number", "TED current rating", "A", 1e-4, 100.0, _TED.current_max_A),
 }
-"""Every key of a spacecraft file: kind, range, unit, default, meaning (docs/keys.md)."""
 
 
-def _is_number(v) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool)
+def _keys() -> dict[str, Key]:
+    body = Spacecraft.keys()
+    thermal = {k: body.pop(k) for k in list(body) if k.startswith("thermal.")}
+    return {
+        **body,
+        **Surface.keys(),
+        **Limits.keys(),
+        **thermal,
+        **_ACTUATOR_KEY_TABLE,
+        **Vane.keys(),
+        **TedParams.keys(),
+    }
 
 
-def _inertia(r: _Reader) -> np.ndarray:
-    key = "inertia_kgm2"
-    if key not in r.data:
-        raise r.fail(key, "missing")
-    raw = r.data[key]
-    flat = raw if isinstance(raw, list) else None
-    if flat is not None and all(isinstance(row, list) for row in flat):
-        flat = [v for row in flat for v in row]
-    if flat is None or not all(_is_number(v) for v in flat):
-        raise r.fail(key, f"expected 3 principal values or a 3x3 array of numbers, got {raw!r}")
-    J = np.asarray(raw, dtype=float) if len(flat) in (3, 9) else np.zeros(0)
-    if J.shape == (3,):
-        J = np.diag(J)
-    if J.shape != (3, 3):
-        raise r.fail(key, f"expected 3 principal values or a 3x3 array, got {raw!r}")
-    if not np.all(np.isfinite(J)):
-        raise r.fail(key, f"must be finite, got {raw!r}")
-    spec = KEYS["spacecraft.inertia_kgm2"]
-    if np.abs(J).max() > spec.hi:
-        raise r.fail(key, f"entries must be within +-{spec.hi:g} kg m^2, got {raw!r}")
-    if not np.allclose(J, J.T, rtol=1e-12, atol=1e-15):
-        raise r.fail(key, "not symmetric")
-    eig = np.linalg.eigvalsh(J)
-    if eig.min() <= 0:
-        raise r.fail(key, f"not positive definite (eigenvalues {eig.tolist()})")
-    if eig.min() < spec.lo:
-        raise r.fail(key, f"principal moments must be >= {spec.lo:g} kg m^2, got {eig.tolist()}")
-    # Triangle inequality of principal moments: any rigid body satisfies it.
-    if eig[0] + eig[1] < eig[2] * (1 - 1e-9):
-        raise r.fail(key, f"principal moments {eig.tolist()} violate J1 + J2 >= J3")
-    return J
+KEYS: dict[str, Key] = _keys()
+"""Every key of a spacecraft file: kind, range, unit, default, meaning (docs/keys.md). The
+body, surface, limits, vane and TED keys are those the dataclasses declare
+(radopt.spacecraft.model, radopt.physics.ted: a value built in code is checked as a file's)."""
+
+
+def _table_keys(table: str) -> set[str]:
+    return {k.split(".", 1)[1] for k in KEYS if k.startswith(table + ".")}
+
+
+def _inertia(r: _Reader, fname: str) -> np.ndarray:
+    """spacecraft.inertia_kgm2 checked as Spacecraft checks it (errors name the file)."""
+    if not r.has("inertia_kgm2"):
+        raise r.fail("inertia_kgm2", "missing")
+    try:
+        return check_inertia("spacecraft.inertia_kgm2", r.data["inertia_kgm2"])
+    except InputError as exc:
+        raise InputError(f"{fname}: {exc}") from None
 
 
 def _gas(r: _Reader, inherited: Gas | None) -> Gas:
@@ -217,22 +130,14 @@ def _vane(r: _Reader, inherited: Vane | None) -> Vane:
             raise r.fail("vane", "missing table")
         return base
     v = r.sub("vane")
-    v.unknown_keys(_VANE_KEYS)
+    v.unknown_keys(_table_keys("vane"))
     d = base.__dict__ if base is not None else {}
 
     def get(key: str):
         name = f"vane.{key}"
         return v.key(KEYS, name, d.get(key, KEYS[name].default))
 
-    return Vane(
-        length_m=get("length_m"),
-        width_m=get("width_m"),
-        thickness_m=get("thickness_m"),
-        gap_m=get("gap_m"),
-        density_kg_per_m3=get("density_kg_per_m3"),
-        specific_heat_J_per_kgK=get("specific_heat_J_per_kgK"),
-        emissivity=get("emissivity"),
-    )
+    return Vane(**{key: get(key) for key in _table_keys("vane")})
 
 
 def _ted(r: _Reader, inherited: TedParams | None) -> TedParams:
@@ -240,8 +145,9 @@ def _ted(r: _Reader, inherited: TedParams | None) -> TedParams:
     if not r.has("ted"):
         return base
     t = r.sub("ted")
-    t.unknown_keys(_TED_KEYS)
-    return TedParams(**{k: t.key(KEYS, f"ted.{k}", getattr(base, k)) for k in sorted(_TED_KEYS)})
+    names = _table_keys("ted")
+    t.unknown_keys(names)
+    return TedParams(**{k: t.key(KEYS, f"ted.{k}", getattr(base, k)) for k in sorted(names)})
 
 
 def _check_teds_hold(lim: _Reader, pairs: list[VanePair], dT_max_K: float, sink_K: float) -> None:
@@ -313,9 +219,8 @@ def spacecraft_from_dict(data: dict, *, fname: str = "<dict>", source: str = "")
     surf = root.sub("surface", required=False)
     lim = root.sub("limits", required=False)
     th = root.sub("thermal", required=False)
-    for table, keys in ((body, _BODY_KEYS), (surf, _SURFACE_KEYS), (lim, _LIMITS_KEYS)):
-        table.unknown_keys(keys)
-    th.unknown_keys(_THERMAL_KEYS)
+    for table in (body, surf, lim, th):
+        table.unknown_keys(_table_keys(table.path))
     specular = surf.key(KEYS, "surface.specular")
     diffuse = surf.key(KEYS, "surface.diffuse")
     if specular + diffuse > 1.0:
@@ -375,7 +280,9 @@ def spacecraft_from_dict(data: dict, *, fname: str = "<dict>", source: str = "")
         dT_max_K=lim.key(KEYS, "limits.dT_max_K"),
         power_max_W=lim.key(KEYS, "limits.power_max_W"),
         current_max_A=lim.key(KEYS, "limits.current_max_A", rating),
-        sources=tuple((k, f"spacecraft file {fname}") for k in sorted(_LIMITS_KEYS) if lim.has(k)),
+        sources=tuple(
+            (k, f"spacecraft file {fname}") for k in sorted(_table_keys("limits")) if lim.has(k)
+        ),
     )
     if limits.current_max_A is not None and limits.current_max_A > rating:
         raise lim.fail(
@@ -388,7 +295,7 @@ def spacecraft_from_dict(data: dict, *, fname: str = "<dict>", source: str = "")
     return Spacecraft(
         name=body.string("name", Path(fname).stem),
         mass_kg=body.key(KEYS, "spacecraft.mass_kg"),
-        inertia_kgm2=_inertia(body),
+        inertia_kgm2=_inertia(body, fname),
         com_offset_m=body.key(KEYS, "spacecraft.com_offset_m"),
         dimensions_m=dims,
         surface=surface,

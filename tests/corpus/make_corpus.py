@@ -395,14 +395,14 @@ def _ocp(out: list[Case]) -> None:
     def ok(cid, data, verify):
         b.add(cid, data, "ok", mode="load", verify=verify)
 
-    ok("shipped", base, lambda p: p.intervals == 30 and p.substeps == 3)
-    ok("intervals=40.0", _set(base, ("grid", "intervals"), 40.0), lambda p: p.intervals == 40)
+    ok("shipped", base, lambda p: p.grid.intervals == 30 and p.grid.substeps == 3)
+    ok("intervals=40.0", _set(base, ("grid", "intervals"), 40.0), lambda p: p.grid.intervals == 40)
     ok("margin=0", _set(base, ("limits", "margin"), 0.0), lambda p: p.limits.margin == 0.0)
     ok("dT_max_K=1.5", _set(base, ("limits", "dT_max_K"), 1.5), lambda p: p.limits.dT_max_K == 1.5)
     ok(
         "max_iter=50",
         _set(base, ("solver", "max_iter"), 50),
-        lambda p: p.solver_options["max_iter"] == 50,
+        lambda p: p.solver.options["max_iter"] == 50,
     )
     ok(
         "angle=-45",
