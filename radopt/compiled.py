@@ -5,6 +5,12 @@ library (once: the file name carries a hash of the source, the flags and the Cas
 a changed model compiles again and an unchanged one loads the library an earlier run left) and
 loads the functions back with `casadi.external`. Without a usable compiler it returns the reason
 instead, and the caller keeps the interpreted functions.
+
+Every library is written with its size and SHA-256 beside it (``<lib>.sha256``) and verified
+before it is loaded: a library cut short, emptied, zero-filled or replaced (or one without
+its checksum, from an older cache) is never mapped into the process (a truncated shared
+object kills it with SIGBUS on load, beyond any exception handler); it is rebuilt once, with
+a warning.
 """
 
 from __future__ import annotations
@@ -21,6 +27,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
+
+from radopt.log import logger
 
 DEFAULT_FLAGS = ("-O1",)
 """Optimisation flags: -O1 runs the generated straight-line code at about the speed of -O2 and
@@ -89,10 +97,15 @@ def compile_functions(
         return Compiled(None, None, False, time.perf_counter() - t0, why)
 
     if lib.is_file():
-        loaded, _ = _load(fs, lib)
-        if loaded is not None:
-            return Compiled(loaded, lib, True, time.perf_counter() - t0)
-        # truncated, corrupt or foreign: built once more (the new library replaces it)
+        damage = library_damage(lib)
+        if damage is None:
+            loaded, _ = _load(fs, lib)
+            if loaded is not None:
+                return Compiled(loaded, lib, True, time.perf_counter() - t0)
+            damage = "it does not load"
+        # truncated, corrupt or foreign: never loaded, built once more (replacing it)
+        logger.warning("compile cache: %s %s; rebuilding it", lib, damage)
+        lib.unlink(missing_ok=True)
     why = _build(src, name, lib, flags)
     if why:
         return failed(why)
@@ -101,6 +114,33 @@ def compile_functions(
         lib.unlink(missing_ok=True)
         return failed(f"the compiled library {lib} does not load: {why}")
     return Compiled(loaded, lib, False, time.perf_counter() - t0)
+
+
+def checksum_path(lib: Path) -> Path:
+    """Where a library's size and SHA-256 are kept: <lib>.sha256."""
+    return lib.with_name(lib.name + ".sha256")
+
+
+def _digest(data: bytes) -> str:
+    return f"{len(data)} {hashlib.sha256(data).hexdigest()}"
+
+
+def library_damage(lib: Path) -> str | None:
+    """Why the cached library may not be loaded (None: it is whole): its checksum file is
+    missing or unreadable, or its size or SHA-256 differ from the ones written at build."""
+    try:
+        want = checksum_path(lib).read_text().strip()
+    except (OSError, UnicodeDecodeError):
+        return "has no checksum (written by an older radopt, or cut short)"
+    try:
+        data = lib.read_bytes()
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror or exc})"
+    got = _digest(data)
+    if got != want:
+        size = want.split(" ")[0]
+        return f"is damaged ({len(data)} bytes, {size} written, or another checksum)"
+    return None
 
 
 def _load(fs: list[ca.Function], lib: Path) -> tuple[tuple[ca.Function, ...] | None, str]:
@@ -159,6 +199,10 @@ def _build(src: str, name: str, lib: Path, flags: tuple[str, ...]) -> str:
                 return f"{cc}: {exc}"
             if r.returncode != 0:
                 return f"{cc} failed: {_first_line(r.stderr, 'no message')}"
+            check = Path(tmp, checksum_path(lib).name)
+            check.write_text(_digest(out.read_bytes()) + "\n")
+            # the checksum first: a run that sees the new library also sees its checksum
+            os.replace(check, checksum_path(lib))
             os.replace(out, lib)  # atomic: a concurrent run sees the whole library or none
     except OSError as exc:  # the cache cannot be written (read-only, full, no permission)
         return f"cannot write the compile cache {lib.parent}: {exc}"
@@ -193,10 +237,12 @@ __all__ = [
     "Compiled",
     "CompiledFunction",
     "cache_dir",
+    "checksum_path",
     "compile_casadi",
     "compile_function",
     "compile_functions",
     "find_compiler",
     "generated_source",
+    "library_damage",
     "library_path",
 ]

@@ -6,6 +6,9 @@ no compiler, a failing compiler, an unwritable cache, a corrupt cached library; 
 key separates platforms and leaves nothing but the library behind.
 """
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import casadi as ca
@@ -48,8 +51,9 @@ def test_compiles_equals_the_vm_and_is_cached(cache):
     a = compile_functions([_f()], "radopt_test_quad", "test")
     assert a.functions is not None and not a.cached and a.note == ""
     _same_as_vm(a.functions[0])
-    # the cache holds the library only: no C source, no temporary file or build folder
-    assert sorted(p.name for p in cache.iterdir()) == [a.library.name]
+    # the cache holds the library and its checksum only: no C source, no temporary file or
+    # build folder
+    assert sorted(p.name for p in cache.iterdir()) == [a.library.name, a.library.name + ".sha256"]
     b = compile_functions([_f()], "radopt_test_quad", "test")
     assert b.cached and b.library == a.library
     _same_as_vm(b.functions[0])
@@ -112,3 +116,80 @@ def test_cache_dir_without_a_home(monkeypatch):
     assert cache_dir("ocp") == Path("/x/cache/radopt/ocp")
     monkeypatch.setenv("RADOPT_CACHE", "/y")
     assert cache_dir("ocp") == Path("/y/ocp")
+
+
+_CHILD = """
+import logging, sys
+logging.basicConfig(level=logging.WARNING)
+import numpy as np, casadi as ca
+sys.path.insert(0, {tests!r})
+from test_compiled import _f
+from radopt.compiled import compile_functions
+c = compile_functions([_f()], "radopt_test_quad", "test")
+x = np.array([0.3, -1.2, 2.0])
+same = all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(_f()(x), c.functions[0](x)))
+print("cached" if c.cached else "built", "same" if same else "differs")
+"""
+
+
+def _in_child(cache: Path) -> subprocess.CompletedProcess:
+    """compile_functions in a fresh process (a process keeps the first library it loaded from
+    a path, so a damaged file must meet a process that never mapped it)."""
+    env = {**os.environ, "RADOPT_CACHE": str(cache.parent)}
+    code = _CHILD.format(tests=str(Path(__file__).parent))
+    return subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600
+    )
+
+
+def _damage(kind: str, lib: Path, other: Path) -> None:
+    data = lib.read_bytes()
+    if kind == "truncated_1000":
+        lib.write_bytes(data[:1000])
+    elif kind == "truncated_half":
+        lib.write_bytes(data[: len(data) // 2])
+    elif kind == "empty":
+        lib.write_bytes(b"")
+    elif kind == "zero_filled":
+        lib.write_bytes(bytes(len(data)))
+    elif kind == "foreign_with_its_checksum":  # another library and its checksum copied over
+        lib.write_bytes(other.read_bytes())
+        compiled.checksum_path(lib).write_bytes(compiled.checksum_path(other).read_bytes())
+    elif kind == "no_checksum":  # a cache written before checksums: verified by a rebuild
+        compiled.checksum_path(lib).unlink()
+
+
+@needs_cc
+@pytest.mark.parametrize(
+    "kind",
+    [
+        "truncated_1000",
+        "truncated_half",
+        "empty",
+        "zero_filled",
+        "foreign_with_its_checksum",
+        "no_checksum",
+    ],
+)
+def test_a_damaged_cached_library_is_rebuilt_never_loaded(tmp_path, kind):
+    """A library cut to 1 000 bytes or to half killed `radopt mpc` with SIGBUS (exit 135, no
+    message) every time; now each kind of damage is found before the library is mapped, the
+    library is rebuilt once with a warning, and the process lives (exit 0, the VM's values)."""
+    cache = tmp_path / "cache" / "test"
+    first = _in_child(cache)
+    assert first.returncode == 0 and first.stdout.split() == ["built", "same"], first.stderr
+    lib = next(cache.glob("radopt_test_quad_*.so"))
+    other = cache / "radopt_other.so"
+    if kind == "foreign_with_its_checksum":
+        x = ca.SX.sym("x")
+        c = compile_functions([ca.Function("radopt_other", [x], [2 * x])], "radopt_other", "test")
+        other = c.library
+    _damage(kind, lib, other)
+    assert compiled.library_damage(lib) is None or kind != "foreign_with_its_checksum"
+    again = _in_child(cache)
+    assert again.returncode == 0, (again.returncode, again.stderr[-2000:])
+    assert again.stdout.split() == ["built", "same"], again.stderr
+    assert "rebuilding it" in again.stderr
+    assert compiled.library_damage(lib) is None  # whole again, with its checksum
+    third = _in_child(cache)
+    assert third.stdout.split() == ["cached", "same"] and "rebuilding" not in third.stderr

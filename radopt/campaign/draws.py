@@ -28,6 +28,28 @@ def stream(spec: CampaignSpec, run_id: int, j: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(int(run_id), 1, j)))
 
 
+def truncnormal_from_uniform(
+    mean: float, sigma: float, low: float, high: float, u: np.ndarray
+) -> np.ndarray:
+    """N(mean, sigma) restricted to [low, high] at the uniforms u in [0, 1) (inverse CDF).
+
+    Exact in either tail: the CDF is taken on the log scale (log_ndtr, inverted by
+    ndtri_exp) on the side of the mean the bounds lie beyond, so a window 10 or 40 sigma out
+    keeps its shape (the plain CDF rounds to 1 there and every draw fell on a bound).
+    """
+    from scipy.special import log_ndtr, ndtri_exp
+
+    za, zb = (low - mean) / sigma, (high - mean) / sigma
+    flip = za > 0  # both bounds above the mean: draw -z from the lower tail
+    lo_z, hi_z = (-zb, -za) if flip else (za, zb)
+    la, lb = log_ndtr(lo_z), log_ndtr(hi_z)
+    with np.errstate(divide="ignore"):  # u = 0 at a bound whose CDF underflows: -inf
+        log_p = lb + np.log(u + (1.0 - u) * np.exp(la - lb))
+    z = ndtri_exp(log_p)
+    x = mean + sigma * (-z if flip else z)
+    return np.clip(x, low, high)  # clip: rounding at the bounds only
+
+
 def sample(d: Dispersion, rng: np.random.Generator, size: int | None = None) -> Any:
     """Values of one dispersion's distribution (size None: one value).
 
@@ -42,11 +64,7 @@ def sample(d: Dispersion, rng: np.random.Generator, size: int | None = None) -> 
     elif d.dist == "uniform":
         out = rng.uniform(d.low, d.high, n)
     elif d.dist == "truncnormal":
-        from scipy.special import ndtr, ndtri
-
-        a, b = ndtr((d.low - d.mean) / d.sigma), ndtr((d.high - d.mean) / d.sigma)
-        u = a + (b - a) * rng.uniform(size=n)
-        out = np.clip(d.mean + d.sigma * ndtri(u), d.low, d.high)  # clip: rounding only
+        out = truncnormal_from_uniform(d.mean, d.sigma, d.low, d.high, rng.uniform(size=n))
     elif d.dist == "lognormal":
         s2 = np.log1p((d.sigma / d.mean) ** 2)
         out = np.exp(np.log(d.mean) - s2 / 2 + np.sqrt(s2) * rng.standard_normal(n))

@@ -315,8 +315,10 @@ def apply_command(plant: Plant, x, u_sent, u_new, latency_s: float, params) -> n
     dt = plant.dt_s
     if latency_s <= 0:
         return plant.step(x, u_new, params=params)[0]
+    if latency_s > dt:  # never step the plant past its interval (MpcScenario refuses it)
+        raise ValueError(f"command latency {latency_s!r} s exceeds the control interval {dt!r} s")
     x_mid = plant.step(x, u_sent, dt_s=latency_s, params=params)[0]
-    if latency_s >= dt:
+    if latency_s == dt:
         return x_mid
     return plant.step(x_mid, u_new, dt_s=dt - latency_s, params=params)[0]
 

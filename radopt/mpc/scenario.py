@@ -203,7 +203,12 @@ class MpcScenario(Settings):
     sensors: SensorConfig = field(default_factory=SensorConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     command_latency_s: float = setting(
-        0.0, "delay of the commands (at most 10 dt_s)", "s", lo=0.0, hi=1000.0
+        0.0,
+        "delay from a sample to its command taking effect (at most dt_s: within the interval "
+        "the command is sent in)",
+        "s",
+        lo=0.0,
+        hi=100.0,
     )
     max_error_rad: float = setting(
         np.radians(1.0),
@@ -236,10 +241,13 @@ class MpcScenario(Settings):
             raise InputError(
                 f"problem.hold_window_s: need 0 <= start < end, got {list(self.hold_window_s)}"
             )
-        if self.command_latency_s > 10.0 * self.dt_s:
+        if self.command_latency_s > self.dt_s:
+            # the plant holds the previous command for the latency, then the new one: a
+            # latency past the interval would need commands queued over several samples
             raise InputError(
-                f"problem.command_latency_s: must be <= 10 dt_s = {10.0 * self.dt_s:g} s, "
-                f"got {self.command_latency_s!r}"
+                f"problem.command_latency_s: must be <= dt_s = {self.dt_s:g} s (a command takes "
+                f"effect within the control interval it is sent in), got "
+                f"{self.command_latency_s!r}"
             )
 
     @property

@@ -1,0 +1,132 @@
+"""Failure paths, round two (issue 25): each test is named for the defect it checks and
+failed before its fix."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from radopt.campaign import load_campaign
+from radopt.errors import InputError
+from radopt.mpc.scenario import load_scenario
+from radopt.problems import resolve_problem
+
+HOLD = resolve_problem("hold_srp")
+
+
+# --- time is never bent: a command latency is a delay, at most one control interval ---------
+
+
+@pytest.mark.parametrize("latency_s", [8.0, 8.567, 1.5])
+def test_a_latency_past_the_control_interval_is_an_error_naming_the_key_and_the_limit(
+    tmp_path, latency_s
+):
+    """A 5 s latency with dt_s = 1 s moved the plant 5 s on every 1 s step (122 105 arcsec in
+    20 s, "status": "ok"); now it is refused, from the file and from code alike."""
+    f = tmp_path / "late.toml"
+    f.write_text(
+        HOLD.read_text().replace("seed = 1\n", f"seed = 1\ncommand_latency_s = {latency_s}\n")
+    )
+    want = "problem.command_latency_s: must be <= dt_s = 1 s (a command takes effect within"
+    with pytest.raises(InputError, match=r"^late\.toml: " + want.replace("(", r"\(")):
+        load_scenario(f)
+    sc = load_scenario(HOLD, duration_s=5.0)
+    with pytest.raises(InputError, match="^" + want.replace("(", r"\(")):
+        dataclasses.replace(sc, command_latency_s=latency_s)
+    # a latency of one whole interval is the longest the runner flies
+    assert dataclasses.replace(sc, command_latency_s=1.0).command_latency_s == 1.0
+
+
+def test_the_plant_never_steps_past_its_interval():
+    """apply_command held the old command for the whole latency and returned the plant that
+    far ahead; a latency past dt is now a ValueError, and one of exactly dt holds the old
+    command over the whole interval (one plant step of dt)."""
+    from radopt.dynamics.plant import Plant
+    from radopt.mpc.runner import apply_command
+
+    sc = load_scenario(HOLD, duration_s=5.0, estimator="truth")
+    plant = Plant(sc.model, sc.plant_params, dt_s=1.0)
+    u0, u1 = np.full(sc.model.nu, 0.05), np.full(sc.model.nu, -0.05)
+    with pytest.raises(ValueError, match="exceeds the control interval"):
+        apply_command(plant, sc.x0, u0, u1, 5.0, sc.plant_params)
+    held = apply_command(plant, sc.x0, u0, u1, 1.0, sc.plant_params)
+    np.testing.assert_array_equal(held, plant.step(sc.x0, u0, params=sc.plant_params)[0])
+
+
+def test_a_campaign_dispersing_the_latency_past_the_interval_is_refused_before_any_run(tmp_path):
+    """A campaign dispersing the latency over [0, 15] s flew 153 245 arcsec as an ordinary
+    run; its extreme draw now fails the scenario's check before any run (validate_draws, which
+    the campaign runner calls first)."""
+    from radopt.campaign.apply import validate_draws
+
+    camp = tmp_path / "c.toml"
+    camp.write_text(
+        f'[campaign]\nscenario = "{HOLD}"\ncontroller = "pd"\nruns = 4\nseed = 1\n'
+        'duration_s = 5.0\n\n[[dispersions]]\nkey = "problem.command_latency_s"\n'
+        'dist = "uniform"\nlow = 0.0\nhigh = 15.0\n'
+    )
+    spec = load_campaign(camp)
+    with pytest.raises(
+        InputError, match=r"c\.toml: run \d+ draws .*command_latency_s: must be <= dt_s"
+    ):
+        validate_draws(spec, range(spec.runs))
+
+
+# --- truncated normals drawn exactly in any tail -------------------------------------------
+
+
+def _truncnormal_mean(mean, sigma, low, high):
+    """E[X] of N(mean, sigma) on [low, high], by the Mills ratio on the log scale on the side
+    the window lies: mean + sigma (phi(a) - phi(b)) / (Phi(b) - Phi(a)), a, b standardised."""
+    from scipy.special import log_ndtr
+
+    a, b = (low - mean) / sigma, (high - mean) / sigma
+    sign = 1.0
+    if a > 0:  # upper tail: mirror it to the lower one
+        a, b, sign = -b, -a, -1.0
+
+    def log_phi(z):
+        return -0.5 * z * z - 0.5 * np.log(2 * np.pi)
+
+    # (phi(a) - phi(b)) / (Phi(b) - Phi(a)) with everything scaled by its largest term
+    num = np.exp(log_phi(a) - log_phi(b))  # phi(a) / phi(b) <= 1 for a <= b <= 0
+    ratio = (
+        np.exp(log_phi(b) - log_ndtr(b)) * (num - 1.0) / (1.0 - np.exp(log_ndtr(a) - log_ndtr(b)))
+    )
+    return mean + sign * sigma * ratio
+
+
+@pytest.mark.parametrize("k_sigma", [1.0, 5.0, 10.0, -10.0])
+def test_truncated_normal_draws_match_the_closed_form_mean_far_in_the_tail(k_sigma):
+    """dist = "truncnormal" on a one-sigma-wide window k sigma from the mean: every draw was
+    the bound beyond 8 sigma (the CDF rounds to 1); the sample mean now matches the closed
+    form within 5 standard errors, and the draws fill the window."""
+    from radopt.campaign.draws import truncnormal_from_uniform
+
+    mean, sigma = 2.0, 0.5
+    lo, hi = sorted((mean + k_sigma * sigma, mean + (k_sigma + np.sign(k_sigma)) * sigma))
+    u = np.random.default_rng(3).uniform(size=100_000)
+    x = truncnormal_from_uniform(mean, sigma, lo, hi, u)
+    assert lo <= x.min() and x.max() <= hi
+    assert np.unique(x).size > 99_000  # not piled on a bound
+    se = x.std() / np.sqrt(x.size)
+    assert abs(x.mean() - _truncnormal_mean(mean, sigma, lo, hi)) < 5 * se
+
+
+@pytest.mark.parametrize(
+    ("mean", "sigma", "low", "high"), [(1.0, 0.05, 1.5, 2.0), (0.0, 0.01, 5.0, 6.0)]
+)
+def test_the_reported_far_tail_windows_no_longer_draw_the_upper_bound(mean, sigma, low, high):
+    """The two cases of the report: every run drew 2.0 and 6.0 (the upper bound), where the
+    mass lies at the lower one; a campaign's draws now sit just above the lower bound."""
+    from radopt.campaign.draws import sample
+    from radopt.campaign.spec import Dispersion
+
+    d = Dispersion(
+        key="mismatch.force_gain", dist="truncnormal", mean=mean, sigma=sigma, low=low, high=high
+    )
+    x = sample(d, np.random.default_rng(0), size=2000)
+    assert x.max() < high and np.median(x) < low + (high - low) / 100
+    assert abs(x.mean() - _truncnormal_mean(mean, sigma, low, high)) < 5 * x.std() / np.sqrt(x.size)
