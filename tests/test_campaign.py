@@ -422,16 +422,13 @@ def test_killed_campaign_resumed_gives_the_same_table(tmp_path):
         cmd, env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
     )
     table = out / "runs.parquet"
-    t0 = time.monotonic()
     try:
-        while time.monotonic() - t0 < 240:
-            if table.is_file() and len(read_rows(table)) >= 2:
-                break
+        # wait for the event (two rows in the table), however long the workers' first
+        # compile takes; the campaign ending first fails the test
+        while not (table.is_file() and len(read_rows(table)) >= 2):
             if proc.poll() is not None:
                 pytest.fail(f"campaign ended early: {proc.stderr.read().decode()[-2000:]}")
             time.sleep(0.05)
-        else:
-            pytest.fail("no rows within 240 s")
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # the campaign and its Dask workers, at once
         proc.wait()
@@ -471,10 +468,9 @@ def test_external_scheduler_gives_the_same_table(straight):
     )  # fmt: skip
     worker = None
     try:
-        t0 = time.monotonic()
-        while not sf.is_file() and time.monotonic() - t0 < 60:
+        while not sf.is_file():  # the event: the scheduler wrote its address
+            assert sched.poll() is None, "dask scheduler ended before it wrote its file"
             time.sleep(0.2)
-        assert sf.is_file(), "dask scheduler did not start"
         worker = subprocess.Popen(
             [PY, "-m", "distributed.cli.dask_worker", "--scheduler-file", str(sf),
              "--nthreads", "1", "--nworkers", "1", "--no-dashboard"],  # fmt: skip

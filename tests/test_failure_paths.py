@@ -435,11 +435,8 @@ def test_sigterm_ends_mpc_like_sigint_with_a_summary(tmp_path):
     )
     log = out / "log.jsonl"
     try:
-        t0 = time.time()
-        while time.time() - t0 < 60:
+        while proc.poll() is None:  # the event: four rows logged
             if log.exists() and log.read_text().count("\n") >= 4:
-                break
-            if proc.poll() is not None:
                 break
             time.sleep(0.02)
         assert proc.poll() is None, "the run ended before the signal"

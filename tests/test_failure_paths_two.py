@@ -130,3 +130,44 @@ def test_the_reported_far_tail_windows_no_longer_draw_the_upper_bound(mean, sigm
     x = sample(d, np.random.default_rng(0), size=2000)
     assert x.max() < high and np.median(x) < low + (high - low) / 100
     assert abs(x.mean() - _truncnormal_mean(mean, sigma, low, high)) < 5 * x.std() / np.sqrt(x.size)
+
+
+# --- an interrupted solve's summary has the same keys whatever it was doing ----------------
+
+
+@pytest.mark.parametrize(
+    ("partial", "where"),
+    [
+        (None, "outside_ipopt"),  # during the build (a cold compile), before IPOPT reports
+        ({"iterations": 3, "solve_time_s": 1.5}, "ipopt"),
+        ({"diagnosis": ["interrupted while the binding limits were diagnosed"]}, "diagnosis"),
+    ],
+)
+def test_an_interrupted_solve_summary_has_the_same_keys_at_every_stage(
+    tmp_path, monkeypatch, partial, where
+):
+    """A Ctrl-C during the cold OCP compile wrote a summary.json without "iterations" (a test
+    reading it died of KeyError); now the keys are the same whether the signal came in the
+    build, in IPOPT or in the diagnosis, with null where nothing existed yet."""
+    import json
+
+    import radopt.ocp as ocp
+    from radopt.cli import main
+
+    def stopped(*a, **k):
+        exc = KeyboardInterrupt()
+        if partial is not None:
+            exc.radopt_partial = partial
+        raise exc
+
+    monkeypatch.setattr(ocp, "solve_ocp", stopped)
+    out = tmp_path / "o"
+    assert main(["solve", "slew_90deg", "--out", str(out)]) == 130
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted" and s["stopped_in"] == where
+    base = {"name", "status", "iterations", "solve_time_s", "diagnosis", "stopped_in"}
+    assert base | {"limits", "provenance"} <= set(s)
+    assert set(s) - base == {"limits", "provenance"}
+    for key in ("iterations", "solve_time_s", "diagnosis"):
+        assert s[key] == (partial or {}).get(key)
+    assert not (out / ".radopt.lock").exists()

@@ -419,27 +419,23 @@ def test_ctrl_c_during_solve_stops_now_and_exits_130(tmp_path):
         return any(ln.lstrip().startswith("2 ") for f in logs for ln in f.read_text().splitlines())
 
     try:
-        t0 = time.time()
-        while time.time() - t0 < 120:
-            if iterating():
-                break
-            if proc.poll() is not None:
-                break
+        # wait for the event (IPOPT's second iteration in its log), however long a cold
+        # compile takes first; the process ending first fails the test below
+        while not iterating() and proc.poll() is None:
             time.sleep(0.05)
         assert proc.poll() is None, "the solve ended before the signal"
-        t_sig = time.time()
         proc.send_signal(signal.SIGINT)
-        stdout, err = proc.communicate(timeout=60)
-        waited = time.time() - t_sig
+        stdout, err = proc.communicate()
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1].startswith("radopt: interrupted")
-    assert waited < 20.0  # no second, diagnosis solve (it took ~100 s)
     assert "binding limit" not in stdout + err and "did not converge" not in stdout + err
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted" and s["iterations"] >= 2
+    # stopped in IPOPT, and no second, diagnosis solve ran after it (it took ~100 s)
+    assert s["stopped_in"] == "ipopt" and s["diagnosis"] is None
     logs = list(out.glob("ipopt*.log"))
     assert logs and all(f.stat().st_size > 0 for f in logs)  # what was written is kept
     assert not (out / ".radopt.lock").exists()

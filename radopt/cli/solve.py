@@ -33,6 +33,30 @@ def _solve_progress_line(args: argparse.Namespace):
     return None
 
 
+INTERRUPTED_KEYS = ("iterations", "solve_time_s", "diagnosis", "stopped_in")
+"""Keys an interrupted solve's summary.json always has (null where the stop came first)."""
+
+
+def interrupted_summary(name: str, partial: dict | None, extras: dict) -> dict:
+    """summary.json of a solve stopped by a signal: the same keys whatever it was doing (the
+    build, an IPOPT solve, the diagnosis), null for what did not exist yet. stopped_in says
+    where: "ipopt" (a solve, with its iterations so far), "diagnosis" (the elastic solve that
+    names binding limits) or "outside_ipopt" (building the NLP or its compiled derivatives,
+    re-simulating the plan)."""
+    partial = dict(partial or {})
+    if "iterations" in partial:
+        where = "ipopt"
+    elif "diagnosis" in partial:
+        where = "diagnosis"
+    else:
+        where = "outside_ipopt"
+    out = {"name": name, "status": "interrupted", **dict.fromkeys(INTERRUPTED_KEYS)}
+    out.update(partial)
+    out["stopped_in"] = where
+    out.update(extras)
+    return out
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     limit = args.time_limit
     if limit is not None and not (math.isfinite(limit) and limit > 0):
@@ -65,8 +89,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         except KeyboardInterrupt as exc:  # SIGINT or SIGTERM: say what was done, then stop
             if bar is not None:
                 bar.close()
-            partial = dict(getattr(exc, "radopt_partial", {}) or {})
-            summary = {"name": prob.name, "status": "interrupted", **partial, **extras}
+            summary = interrupted_summary(prob.name, getattr(exc, "radopt_partial", None), extras)
             write_json(out / "summary.json", summary)
             interrupted(exc, f"IPOPT stopped; summary in {out / 'summary.json'}")
             raise

@@ -680,7 +680,7 @@ def diagnose_limits(p: OcpProblem, T_guess: float) -> list[str]:
             value = tr.opti.solve().value
         except RuntimeError:
             value = tr.opti.debug.value
-    guard.reraise({"diagnosis": "interrupted"})
+    guard.reraise({"diagnosis": ["interrupted while the binding limits were diagnosed"]})
     msgs = []
     lim = p.limits
     names = {
