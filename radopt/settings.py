@@ -390,6 +390,10 @@ class Settings:
             tname, key = name.rsplit(".", 1)
             table = tables.get(tname)
             if table is None or not table.has(key):
+                if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                    if table is None:
+                        raise InputError(f"{next(iter(tables.values())).fname}: {name}: missing")
+                    raise table.fail(key, "missing")  # a required key (no default)
                 continue
             if d.reader is not None:
                 vals[f.name] = d.reader(table, key)

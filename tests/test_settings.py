@@ -506,3 +506,78 @@ def test_every_file_setting_out_of_range_fails_in_code_as_in_its_file(
     assert f_got.partition(":")[2] == c_got.partition(":")[2]  # a hint after the value too
     if decl.key.kind != "vector":
         assert float(c_got.split(":")[0]) == pytest.approx(float(bad), rel=1e-12)
+
+
+# --- review of the settings: the cases a second pair of eyes found ---------------------------
+
+
+@pytest.mark.parametrize(
+    ("fname", "path", "needle"),
+    [
+        ("design_3u.toml", ["design", "torque_required_Nm"], "design.torque_required_Nm: missing"),
+        ("design_3u.toml", ["teds", 0, "side_m"], "teds[0].side_m: missing"),
+        ("campaign_hold.toml", ["dispersions", 1, "key"], "dispersions[1].key: missing"),
+    ],
+)
+def test_a_required_key_absent_from_its_file_is_named_missing(monkeypatch, fname, path, needle):
+    """A required key left out of a design or campaign file was a TypeError traceback (exit
+    1) after the settings moved onto dataclasses; it is the file's one-line error again."""
+    import radopt.campaign.spec as spec_mod
+    import radopt.scenario as scenario_mod
+    from radopt.config import read_toml as real_read_toml
+    from radopt.design.problem import load_design
+
+    def read(p, what="file"):
+        data, got = real_read_toml(p, what)
+        if got == fname:
+            if path[0] == "teds":
+                data["teds"] = [dict(_OWN_TED)]
+            node = data
+            for part in path[:-1]:
+                node = node[part]
+            del node[path[-1]]
+        return data, got
+
+    monkeypatch.setattr(scenario_mod, "read_toml", read)
+    monkeypatch.setattr(spec_mod, "read_toml", read)
+    load = load_design if fname.startswith("design") else load_campaign
+    with pytest.raises(InputError) as err:
+        load(fname.removesuffix(".toml"))
+    assert str(err.value) == f"{fname}: {needle}"
+
+
+@pytest.mark.parametrize(
+    ("kw", "needle"),
+    [
+        ({"metric": "pointing_rms_arcsec"}, "requirements.max: missing"),
+        ({"index": "MPE"}, "requirements.max_arcsec: missing"),
+        (
+            {"metric": "pointing_rms_arcsec", "max": 1.0, "index": "APE", "max_arcsec": 2.0},
+            "requirements.metric: is for a metric requirement",
+        ),
+        (
+            {"metric": "pointing_rms_arcsec", "max": 1.0, "axis": "roll"},
+            "requirements.axis: is for an index requirement",
+        ),
+    ],
+)
+def test_a_requirement_built_in_code_follows_the_files_rules(kw, needle):
+    from radopt.campaign.spec import Requirement
+
+    with pytest.raises(InputError, match="^" + re.escape(needle)):
+        Requirement(**kw)
+
+
+def test_a_derived_zero_torque_box_is_fine_for_the_thermal_actuator(monkeypatch, tmp_path):
+    """An under-actuated spacecraft (no authority about x and z) was refused at load for a
+    key the file never set; the box only binds the ideal actuator, which needs it > 0."""
+    import radopt.ocp.problem as P
+
+    monkeypatch.setattr(P, "axis_authority_Nm", lambda sc, dT: np.array([0.0, 2.07e-6, -0.0]))
+    p = P.load_ocp("spinup_1rpm")
+    assert p.model.actuator == "thermal" and p.limits.torque_max_Nm[1] == 2.07e-6
+    f = tmp_path / "ideal.toml"
+    text = resolve_problem("spinup_1rpm").read_text()
+    f.write_text(text.replace('actuator = "thermal"', 'actuator = "ideal"', 1))
+    with pytest.raises(InputError, match=r"ideal\.toml: limits\.torque_max_Nm: the ideal actuator"):
+        P.load_ocp(f)

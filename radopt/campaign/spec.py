@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -124,6 +124,16 @@ class Dispersion(Settings):
             )
 
 
+_INDEX_ONLY = {
+    "axis": "los",
+    "window_s": None,
+    "max_arcsec": None,
+    "level": 0.9973,
+    "interpretation": "mixed",
+}
+"""The fields of an index requirement at their defaults (a metric requirement leaves them)."""
+
+
 @dataclass(frozen=True)
 class Requirement(Settings):
     """A run metric: quantile of the runs must have metric <= max. Or a pointing index
@@ -183,6 +193,23 @@ class Requirement(Settings):
     )
 
     def check(self) -> None:
+        if self.index is not None:
+            for k in ("metric", "max"):
+                if getattr(self, k) is not None:
+                    raise InputError(
+                        f"requirements.{k}: is for a metric requirement; an index takes max_arcsec"
+                    )
+            if self.max_arcsec is None:
+                raise InputError("requirements.max_arcsec: missing")
+        else:
+            for k, v in _INDEX_ONLY.items():
+                if getattr(self, k) != v:
+                    raise InputError(
+                        f"requirements.{k}: is for an index requirement (give index = ...)"
+                    )
+            for k in ("metric", "max"):
+                if getattr(self, k) is None:
+                    raise InputError(f"requirements.{k}: missing")
         if self.metric is not None and self.metric not in METRICS:
             raise InputError(
                 f"requirements.metric: unknown metric {self.metric!r}; one of {', '.join(METRICS)}"
@@ -291,7 +318,7 @@ class CampaignSpec(Settings):
             d.pop(k)
         # a requirement's fields at their defaults are left out: a campaign written before
         # the pointing-index fields existed keeps its fingerprint (and can be resumed)
-        dflt = asdict(Requirement())
+        dflt = {f.name: f.default for f in fields(Requirement)}
         d["requirements"] = [
             {k: v for k, v in r.items() if k in ("metric", "max", "quantile") or v != dflt[k]}
             for r in d["requirements"]

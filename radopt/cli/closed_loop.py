@@ -88,7 +88,29 @@ def cmd_mpc(args: argparse.Namespace) -> int:
         )
     if s.get("status") == "plant_failed":
         raise PlantError(s["error"])
+    if s.get("status") == "limits_violated":
+        raise RadoptError(limits_violated_text(s))
     return 0
+
+
+_LIMIT_NAMES = {
+    "dT_K": ("pair |dT|", "K"),
+    "power_W": ("TED power", "W"),
+    "current_A": ("TED current", "A"),
+}
+
+
+def limits_violated_text(summary: dict) -> str:
+    """One line naming each hard limit a run broke, its worst value and when."""
+    parts = []
+    for key, v in (summary.get("limits_violated") or {}).items():
+        what, unit = _LIMIT_NAMES.get(key, (key, ""))
+        parts.append(
+            f"{what} {v['worst']:.6g} {unit} > {v['limit']:g} {unit} "
+            f"({100 * v['excess_rel']:.3g} % over, t = {v['t_s']:g} s)"
+        )
+    who = summary.get("controller", "the controller")
+    return f"{who}: the plant broke its hard limits: " + "; ".join(parts)
 
 
 def cmd_compare_controllers(args: argparse.Namespace) -> int:
@@ -118,10 +140,11 @@ def cmd_compare_controllers(args: argparse.Namespace) -> int:
 
         figure = str(plot_compare(runs, sc, f"{base}/compare_controllers.png"))
     failed = [r for r in rows if r.get("status") == "plant_failed"]
+    broke = [r for r in rows if r.get("status") == "limits_violated"]
     plant_error = (
         RadoptError(f"controller {failed[0]['controller']}: {failed[0]['error']}")
         if failed
-        else None
+        else (RadoptError(limits_violated_text(broke[0])) if broke else None)
     )
     if args.json:
         emit_json({"scenario": sc.name, "controllers": rows, "figure": figure})

@@ -65,7 +65,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
     prob = ocp.load_ocp(src)
     extras = summary_extras(prob)  # summary.json "limits" and "provenance"
     if limit is not None:
-        prob = prob.with_(max_wall_time_s=float(limit))
+        try:
+            prob = prob.with_(max_wall_time_s=float(limit))
+        except InputError as exc:  # past solver.max_wall_time_s's range: name the flag
+            raise InputError(f"--time-limit: {str(exc).split(': ', 1)[1]}") from None
     if args.uncompiled:  # CasADi's own derivatives: the reference route ([solver] compiled)
         prob = prob.with_(compiled=False)
     out = Path(args.out or f"results/{prob.name}")

@@ -108,19 +108,75 @@ def control_filter_report(sc: MpcScenario, sensing, failed: bool = False) -> dic
     }
 
 
+LIMIT_TOLERANCE_REL = 1e-9
+"""Share by which a logged true value may pass its hard limit before the run counts as having
+broken it (float rounding only: the limits are hard)."""
+
+
+def limit_excess(
+    sc: MpcScenario, power_W: np.ndarray, dT_K: np.ndarray, U_A: np.ndarray
+) -> dict | None:
+    """The hard limits the plant's true state broke during the run (None: every one held).
+
+    Per limit broken, {"worst", "limit", "excess_rel", "t_s"}: the worst logged value, the
+    limit in force, worst / limit - 1 and when it came; "dT_K" is the largest pair |dT|,
+    "power_W" the total TED power, "current_A" the largest |TED current| commanded (what the
+    TEDs carry). A value over its limit by more than LIMIT_TOLERANCE_REL counts.
+    """
+    sc_model = sc.model.sc
+    series = {
+        "dT_K": (
+            np.max(np.abs(dT_K), axis=1) if dT_K.size else np.zeros(0),
+            sc_model.limits.dT_max_K,
+        ),
+        "power_W": (np.ravel(power_W), sc_model.limits.power_max_W),
+        "current_A": (
+            np.max(np.abs(U_A), axis=1) if U_A.size else np.zeros(0),
+            sc_model.current_max_A,
+        ),
+    }
+    out = {}
+    for key, (values, limit) in series.items():
+        if not values.size:
+            continue
+        k = int(np.argmax(values))
+        worst = float(values[k])
+        if worst > limit * (1.0 + LIMIT_TOLERANCE_REL):
+            out[key] = {
+                "worst": worst,
+                "limit": float(limit),
+                "excess_rel": worst / float(limit) - 1.0,
+                "t_s": float(k * sc.dt_s),
+            }
+    return out or None
+
+
 def run_status(
-    sc: MpcScenario, failed: list[int] | None, error: str | None = None, interrupted=False
+    sc: MpcScenario,
+    failed: list[int] | None,
+    error: str | None = None,
+    interrupted=False,
+    limits_violated: dict | None = None,
 ) -> dict:
-    """The summary's "status", "error" and "failures" (pairs failed by the end of the run)."""
+    """The summary's "status", "error", "failures" (pairs failed by the end of the run) and
+    "limits_violated" (the hard limits the true state broke, `limit_excess`; such a run is
+    never "ok")."""
     if failed is None:  # the failures of the schedule that were due within the run
         failed = [i for t, i in sc.failures if t < sc.duration_s]
     rep = failure_report(problem_from_spacecraft(sc.model.sc), failed)
     status = "degraded" if rep["rank"] < 3 else "ok"
+    if limits_violated:
+        status = "limits_violated"
     if interrupted:
         status = "interrupted"
     if error is not None:
         status = "plant_failed"
-    return {"status": status, "error": error, "failures": rep}
+    return {
+        "status": status,
+        "error": error,
+        "failures": rep,
+        "limits_violated": limits_violated or None,
+    }
 
 
 STEADY_FRACTION = 0.5

@@ -28,6 +28,7 @@ from radopt.mpc.registry import REGISTRY
 from radopt.mpc.run_log import RunLog, summarize_log
 from radopt.mpc.run_metrics import (
     control_filter_report,
+    limit_excess,
     pointing_error_arcsec,
     pointing_kind,
     pointing_summary,
@@ -351,7 +352,9 @@ def finish_run(
     the sampled outputs (power, Kn) use it. sensing (with a recorder) adds the "estimation"
     report over the hold window. The summary's "status" is "ok", "degraded" (failed pairs
     left fewer than three controllable directions, see "failures"), "interrupted" or
-    "plant_failed" (error: the plant's message; no pointing figures: they would be wrong).
+    "plant_failed" (error: the plant's message; no pointing figures: they would be wrong) or
+    "limits_violated" (the plant's true |dT|, power or current passed a hard limit:
+    "limits_violated" names each, its worst value and when; the CLI exits 1).
     """
     U_eff = U
     if sc.command_latency_s > 0 and len(U):
@@ -385,7 +388,8 @@ def finish_run(
     summary["controller_build"] = controller_build
     summary["limits"] = getattr(sc, "limits", None) or None  # in force, and where from
     summary["provenance"] = provenance(getattr(sc, "input_files", ()), sc.seed)
-    summary.update(run_status(sc, failed, error, interrupted))
+    broken = limit_excess(sc, ys["power_W"][:, 0], ys["dT_K"], U) if len(U) else None
+    summary.update(run_status(sc, failed, error, interrupted, broken))
     if error is not None:  # no pointing figures: they would be wrong
         for k in (
             "pointing_rms_arcsec",

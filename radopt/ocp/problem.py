@@ -53,11 +53,11 @@ class OcpLimits(Settings):
     )
     torque_max_Nm: np.ndarray = setting(
         REQUIRED,
-        "ideal actuator's torque box",
+        "ideal actuator's torque box (> 0 about every axis for the ideal actuator; unused by "
+        "the thermal one)",
         "N m",
         lo=0.0,
         hi=1.0,
-        lo_open=True,
         kind="vector",
         n=3,
         array=True,
@@ -251,6 +251,12 @@ class OcpProblem(Settings):
             raise InputError(
                 "problem.objective: min_peak_power needs the thermal actuator (the ideal one "
                 'draws no power); use min_time or min_energy with actuator = "ideal"'
+            )
+        box = np.asarray(self.limits.torque_max_Nm)
+        if self.model.actuator == "ideal" and not np.all(box > 0):
+            raise InputError(
+                "limits.torque_max_Nm: the ideal actuator needs a torque > 0 about every axis, "
+                f"got {box.tolist()}"
             )
         if self.maneuver == "spinup" and self.eigenaxis:
             raise InputError("problem.eigenaxis: applies to slews only")
