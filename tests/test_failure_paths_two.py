@@ -171,3 +171,75 @@ def test_an_interrupted_solve_summary_has_the_same_keys_at_every_stage(
     for key in ("iterations", "solve_time_s", "diagnosis"):
         assert s[key] == (partial or {}).get(key)
     assert not (out / ".radopt.lock").exists()
+
+
+# --- hard limits hold for every controller at any configured limit -------------------------
+
+
+def _small_limit_slew():
+    return load_scenario(
+        "slew_settle",
+        estimator="truth",
+        duration_s=500.0,
+        overrides={"limits.dT_max_K": 0.02},
+    )
+
+
+@pytest.mark.parametrize("controller", ["pd", "torque"])
+def test_the_torque_level_controllers_hold_a_small_dT_limit(controller):
+    """With [limits] dT_max_K = 0.02 the PD's true |dT| reached 0.02367 K (18 % over) on
+    slew_settle, status ok; the inner loop's dT guard now keeps every pair within it."""
+    from radopt.mpc.runner import run_closed_loop
+
+    s = run_closed_loop(_small_limit_slew(), controller, progress=False).summary
+    assert s["status"] == "ok" and s["limits_violated"] is None
+    assert s["max_abs_dT_K"] <= 0.02
+
+
+def test_the_dT_guard_caps_each_current_by_the_room_left():
+    """The cap by hand: (dT_max - e - sign(i) dT_meas) / (1.1 b h), with dT_max 2 K, e 0.01 K,
+    h 1 s; a current that pulls dT back towards zero gets the larger room."""
+    from radopt.mpc.inner_loop import GAIN_MARGIN, InnerLoop
+    from radopt.spacecraft.loader import load_spacecraft
+
+    sc = load_spacecraft()
+    il = InnerLoop(sc, 1.0, dT_uncertainty_K=0.01)
+    n = sc.n_pairs
+    b = il.b
+    i = np.where(np.arange(n) % 2 == 0, 0.1, -0.1)
+    dT = np.full(n, 1.5)  # K, every pair
+    cap = il.dT_cap_A(i, dT)
+    # even pairs push dT up from 1.5 K: room 2 - 0.01 - 1.5 = 0.49 K; odd pull it down:
+    # room 2 - 0.01 + 1.5 = 3.49 K
+    room = np.where(i > 0, 0.49, 3.49)
+    np.testing.assert_allclose(cap, room / (1.0 * GAIN_MARGIN * b), rtol=1e-12)
+    # past the limit in the current's direction: no current that way at all
+    assert np.all(il.dT_cap_A(np.full(n, 0.1), np.full(n, 2.5)) == 0.0)
+
+
+def test_a_run_that_breaks_a_hard_limit_is_limits_violated_and_exits_1(
+    monkeypatch, tmp_path, capfd
+):
+    """Without the guard (the old inner loop) the same run broke the limit and said "ok";
+    the logged true state is now checked: status limits_violated, the worst excess named, exit
+    1 with one line."""
+    import json
+
+    import radopt.mpc.inner_loop as inner
+    import radopt.mpc.scenario as scen
+    from radopt.cli import main
+
+    monkeypatch.setattr(
+        inner.InnerLoop, "dT_cap_A", lambda self, i, d: np.full(np.shape(i), np.inf)
+    )
+    monkeypatch.setattr(scen, "load_scenario", lambda *a, **k: _small_limit_slew())
+    out = tmp_path / "o"
+    code = main(["mpc", "slew_settle", "--controller", "pd", "--out", str(out)])
+    err = [ln for ln in capfd.readouterr().err.splitlines() if ln.startswith("radopt:")]
+    assert code == 1 and len(err) == 1
+    assert "pd: the plant broke its hard limits: pair |dT| 0.0236" in err[0]
+    s = json.loads((out / "summary.json").read_text())
+    v = s["limits_violated"]["dT_K"]
+    assert s["status"] == "limits_violated" and v["limit"] == 0.02
+    assert v["worst"] == pytest.approx(0.02 * (1 + v["excess_rel"]), rel=1e-12)
+    assert v["worst"] == pytest.approx(s["max_abs_dT_K"], rel=1e-12)

@@ -368,9 +368,11 @@ def test_inner_loop_power_guard_reaches_the_limit(sc, mixed):
     dT_cmd = 5.0 * sign  # far beyond what 0.05 W can hold on 24 pairs
     # unguarded (P_max out of reach): the currents saturate near 0.2 A, power ~ 24 * 0.044 W
     big = dataclasses.replace(sc, limits=dataclasses.replace(sc.limits, power_max_W=100.0))
-    i_free = InnerLoop(big, 1.0).command(dT_cmd, dT_meas, Ta, Tb)
+    # the measured +-2 K is the dT limit itself: the dT guard (tested in
+    # test_failure_paths_two.py) is set out of the way to see the power guard alone
+    i_free = InnerLoop(big, 1.0, dT_max_K=50.0).command(dT_cmd, dT_meas, Ta, Tb)
     assert true_pair_power(S, R, i_free, Ta, Tb, T_s) > 5 * P_max
-    i = InnerLoop(sc, 1.0).command(dT_cmd, dT_meas, Ta, Tb)
+    i = InnerLoop(sc, 1.0, dT_max_K=50.0).command(dT_cmd, dT_meas, Ta, Tb)
     P = true_pair_power(S, R, i, Ta, Tb, T_s)
     assert P <= P_max
     # scaled down to the limit, not to zero: within 1 % at the sample (the guard keeps room

@@ -9,6 +9,12 @@ the antisymmetric command i draws ``S i dT + 2 R i^2``; dT moves while the curre
 the guard bounds ``sign(i) dT`` over the interval by the measured value plus the measurement
 uncertainty plus what the current can add in one interval (``b_hi |i| dt``, losses only pull
 dT back) and scales every current by one factor until that bound of the total is <= P_max.
+
+dT guard (a hard limit too): holding i for the interval moves ``sign(i) dT`` by at most
+``b_hi |i| h`` (the passive losses only pull dT back towards zero), so each pair's current is
+capped at ``(dT_max - e - sign(i) dT_meas) / (b_hi h)``, with e the measurement uncertainty:
+the true |dT| never passes dT_max, whatever the outer loop asks for (a PI overshoot took
+|dT| 18 % over a 0.02 K limit on slew_settle).
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ class InnerLoop:
         ki_fraction: float = 0.05,
         *,
         power_max_W: float | None = None,  # W; None: the spacecraft's (sc.limits.power_max_W)
+        dT_max_K: float | None = None,  # K; None: the spacecraft's (sc.limits.dT_max_K)
         dT_uncertainty_K: float = 0.0,  # bound on |measured - true| dT the guard allows for
         horizon_s: float | None = None,  # how long a command may hold (default dt_s)
         measurement_age_s: float = 0.0,  # how old the measured temperatures may be
@@ -62,6 +69,7 @@ class InnerLoop:
         self.integ = np.zeros(sc.n_pairs)
         self.T_s = T
         self.power_max_W = sc.limits.power_max_W if power_max_W is None else float(power_max_W)
+        self.dT_max_K = sc.limits.dT_max_K if dT_max_K is None else float(dT_max_K)
         # a measurement measurement_age_s old may lag the truth by what i_max adds meanwhile
         self.dT_uncertainty_K = float(dT_uncertainty_K) + float(measurement_age_s) * float(
             np.max(GAIN_MARGIN * b * self.i_max)
@@ -72,6 +80,14 @@ class InnerLoop:
             pair_command_power_coefficients(self.teds, 1.0, 0.0, 0.0)[0], dtype=float
         )
         self.last_scale = 1.0
+        self.last_dT_capped = np.zeros(sc.n_pairs, dtype=bool)
+
+    def dT_cap_A(self, i_A: np.ndarray, dT_meas_K: np.ndarray) -> np.ndarray:
+        """The largest |current| of each pair (A, in the direction of i_A) that cannot take the
+        true |dT| past dT_max over the interval: (dT_max - e - sign(i) dT_meas) / (b_hi h)."""
+        y0 = np.sign(i_A) * np.asarray(dT_meas_K, dtype=float)
+        room = self.dT_max_K - self.dT_uncertainty_K - y0
+        return np.maximum(room, 0.0) / (self.horizon_s * GAIN_MARGIN * self.b)
 
     def power_bound_coefficients(
         self, i_A: np.ndarray, Ta_K: np.ndarray, Tb_K: np.ndarray
@@ -106,6 +122,9 @@ class InnerLoop:
         e = dT_cmd_K - dT_meas_K
         i = self.k_ff * dT_cmd_K + self.kp * e + self.ki * (self.integ + e * self.dt)
         i = np.clip(i, -self.i_max, self.i_max)
+        cap = self.dT_cap_A(i, dT_meas_K)
+        self.last_dT_capped = np.abs(i) > cap
+        i = np.sign(i) * np.minimum(np.abs(i), cap)
         self.last_scale = 1.0
         if Ta_K is not None:
             lin, quad = self.power_bound_coefficients(i, Ta_K, Tb_K)
@@ -113,5 +132,6 @@ class InnerLoop:
             if s < 1.0:
                 self.last_scale = s * (1 - 1e-6)
                 return i * self.last_scale  # saturated: no integration (anti-windup)
-        self.integ += e * self.dt
+        # anti-windup: a pair held at its dT cap does not integrate
+        self.integ += np.where(self.last_dT_capped, 0.0, e * self.dt)
         return i
