@@ -243,3 +243,51 @@ def test_a_run_that_breaks_a_hard_limit_is_limits_violated_and_exits_1(
     assert s["status"] == "limits_violated" and v["limit"] == 0.02
     assert v["worst"] == pytest.approx(0.02 * (1 + v["excess_rel"]), rel=1e-12)
     assert v["worst"] == pytest.approx(s["max_abs_dT_K"], rel=1e-12)
+
+
+# --- a dispersion of a key the scenario does not use is an error ---------------------------
+
+
+def _campaign_file(tmp_path, scenario, key, low, high, estimator=None):
+    est = f'estimator = "{estimator}"\n' if estimator else ""
+    f = tmp_path / "c.toml"
+    f.write_text(
+        f'[campaign]\nscenario = "{scenario}"\ncontroller = "pd"\nruns = 3\nseed = 1\n'
+        f'duration_s = 5.0\n{est}\n[[dispersions]]\nkey = "{key}"\ndist = "uniform"\n'
+        f"low = {low}\nhigh = {high}\n"
+    )
+    return f
+
+
+def test_dispersing_the_altitude_with_gravity_gradient_off_is_refused(tmp_path):
+    """disturbances.altitude_m dispersed on hold_srp (gravity gradient off) was accepted and
+    every metric was bit-identical to the undispersed campaign."""
+    f = _campaign_file(tmp_path, HOLD, "disturbances.altitude_m", 4e5, 6e5)
+    with pytest.raises(
+        InputError, match=r"altitude_m' does nothing here: .*gravity gradient is off"
+    ):
+        load_campaign(f)
+
+
+def test_dispersing_the_sun_with_srp_off_is_refused_unless_a_star_tracker_sees_it(tmp_path):
+    """disturbances.sun_I with SRP off did nothing on the truth sensing; with the MEKF the
+    star tracker's Sun exclusion still reads it, so it stays dispersible there."""
+    scen = tmp_path / "no_srp.toml"
+    scen.write_text(HOLD.read_text().replace("srp = true", "srp = false", 1))
+    f = _campaign_file(tmp_path, scen, "disturbances.sun_I", 0.5, 0.7, estimator="truth")
+    with pytest.raises(InputError, match=r"sun_I' does nothing here: .*no star tracker excludes"):
+        load_campaign(f)
+    f = _campaign_file(tmp_path, scen, "disturbances.srp_pressure_N_per_m2", 4e-6, 5e-6)
+    with pytest.raises(InputError, match=r"srp_pressure_N_per_m2' does nothing here"):
+        load_campaign(f)
+    text = scen.read_text()
+    assert "[sensors.star_tracker]\n" in text
+    seen = tmp_path / "no_srp_sun_excluded.toml"
+    seen.write_text(
+        text.replace(
+            "[sensors.star_tracker]\n", "[sensors.star_tracker]\nsun_exclusion_deg = 30.0\n"
+        )
+    )
+    assert load_scenario(seen).sensors.star_tracker.sun_exclusion_rad > 0
+    f = _campaign_file(tmp_path, seen, "disturbances.sun_I", 0.5, 0.7)
+    assert load_campaign(f).dispersions[0].key == "disturbances.sun_I"

@@ -71,6 +71,29 @@ def base_scenario(spec: CampaignSpec):
     return _base(spec.scenario, spec.duration_s, spec.estimator)
 
 
+def _unused_world_key(key: str, sc, truth: bool) -> str | None:
+    """Why a dispersed disturbance key cannot act in this scenario (None: it acts): the Sun's
+    direction and pressure with SRP off (the direction also acts through a star tracker's
+    Sun exclusion), the altitude with gravity gradient off (it sets only that torque's gain
+    and the nadir it points to)."""
+    dist = sc.disturbances
+    if key == "disturbances.srp_pressure_N_per_m2" and not dist.srp:
+        return "the scenario's solar radiation pressure is off (disturbances.srp = false)"
+    if key == "disturbances.sun_I" and not dist.srp:
+        excluded = not truth and sc.sensors.star_tracker.sun_exclusion_rad > 0
+        if not excluded:
+            return (
+                "the scenario's solar radiation pressure is off (disturbances.srp = false) and "
+                "no star tracker excludes the Sun"
+            )
+    if key == "disturbances.altitude_m" and not dist.gravity_gradient:
+        return (
+            "the scenario's gravity gradient is off (disturbances.gravity_gradient = false); "
+            "the altitude sets only its gain and the nadir"
+        )
+    return None
+
+
 def check_dispersions(spec: CampaignSpec) -> None:
     """Every dispersion names a dispersible key that acts in this scenario (InputError)."""
     sc = base_scenario(spec)
@@ -122,6 +145,9 @@ def check_dispersions(spec: CampaignSpec) -> None:
                 f"{where}: {d.key!r} is for the truth sensing only; this scenario flies the "
                 f"'{sc.estimator.type}' estimator on [sensors.star_tracker/gyro/thermistors]"
             )
+        why = _unused_world_key(d.key, sc, truth)
+        if why is not None:
+            raise InputError(f"{where}: {d.key!r} does nothing here: {why}")
         if dispersible[d.key] == "list" and d.dist != "choice":
             raise InputError(f"{where}: {d.key!r} takes dist = 'choice' (whole values)")
         if d.key in INITIAL_ERRORS and d.dist == "choice":
