@@ -291,3 +291,128 @@ def test_dispersing_the_sun_with_srp_off_is_refused_unless_a_star_tracker_sees_i
     assert load_scenario(seen).sensors.star_tracker.sun_exclusion_rad > 0
     f = _campaign_file(tmp_path, seen, "disturbances.sun_I", 0.5, 0.7)
     assert load_campaign(f).dispersions[0].key == "disturbances.sun_I"
+
+
+# --- campaign errors that name the file, the key and the real reason ----------------------
+
+
+def _small_campaign(tmp_path, runs=2, extra=""):
+    f = tmp_path / "small.toml"
+    f.write_text(
+        f'[campaign]\nscenario = "{HOLD}"\ncontroller = "pd"\nruns = {runs}\nseed = 2\n'
+        "duration_s = 5.0\n" + extra + '\n[[dispersions]]\nkey = "mismatch.force_gain"\n'
+        'dist = "uniform"\nlow = 0.9\nhigh = 1.1\n'
+    )
+    return f
+
+
+def test_a_campaign_duration_past_the_scenarios_names_the_file_and_key(tmp_path):
+    f = tmp_path / "long.toml"
+    f.write_text(f'[campaign]\nscenario = "{HOLD}"\ncontroller = "pd"\nduration_s = 1e5\n')
+    with pytest.raises(InputError) as err:
+        load_campaign(f)
+    assert str(err.value).startswith("long.toml: campaign.duration_s: 100000 s is longer than")
+    with pytest.raises(InputError, match=r"^--duration: 5000 s is longer than"):
+        load_campaign(f, duration_s=5000.0)
+
+
+def test_a_campaign_on_a_shipped_ocp_says_it_is_an_ocp(tmp_path):
+    """scenario = "slew_90deg" said the file was "not found ... or shipped"; it is shipped,
+    as an OCP problem."""
+    f = tmp_path / "ocp.toml"
+    f.write_text('[campaign]\nscenario = "slew_90deg"\ncontroller = "pd"\n')
+    with pytest.raises(
+        InputError, match=r"ocp\.toml: campaign\.scenario: .*'slew_90deg' is a shipped ocp file"
+    ):
+        load_campaign(f)
+
+
+@pytest.fixture(scope="module")
+def small_done(tmp_path_factory):
+    """A two-run campaign flown once: (campaign file, its folder)."""
+    from radopt.campaign.runner import run_campaign
+
+    tmp = tmp_path_factory.mktemp("small")
+    f = _small_campaign(tmp)
+    run_campaign(load_campaign(f), tmp / "out", workers=1, progress=False, plots=False)
+    return f, tmp / "out"
+
+
+def test_a_damaged_campaign_json_is_named_with_what_is_wrong(small_done, tmp_path):
+    import shutil
+
+    from radopt.campaign.runner import replay, run_campaign
+
+    f, done = small_done
+    out = tmp_path / "copy"
+    shutil.copytree(done, out)
+    (out / "campaign.json").write_text('{"fingerprint": "abc", "spec": {')
+    want = r"campaign\.json: damaged, not JSON \(.* at line 1, column \d+\)"
+    with pytest.raises(InputError, match=want):
+        replay(out, 0)
+    with pytest.raises(InputError, match=want):
+        run_campaign(load_campaign(f), out, resume=True, progress=False, plots=False)
+
+
+def test_a_replay_refused_for_an_edited_seed_blames_the_edit_not_the_scenario(small_done, tmp_path):
+    import json
+    import shutil
+
+    from radopt.campaign.runner import replay
+    from radopt.errors import RadoptError
+
+    _, done = small_done
+    out = tmp_path / "copy"
+    shutil.copytree(done, out)
+    data = json.loads((out / "campaign.json").read_text())
+    data["spec"]["seed"] = 99
+    (out / "campaign.json").write_text(json.dumps(data))
+    with pytest.raises(RadoptError) as err:
+        replay(out, 0)
+    assert "campaign.json was edited since the campaign ran" in str(err.value)
+    assert "scenario file" not in str(err.value)
+
+
+def test_resume_into_a_folder_of_another_command_is_refused(tmp_path):
+    """--resume into an `mpc` run's folder started a new campaign and overwrote its summary."""
+    from radopt.campaign.runner import run_campaign
+
+    out = tmp_path / "mpc_run"
+    out.mkdir()
+    (out / "summary.json").write_text('{"scenario": "hold_srp", "controller": "pd"}')
+    spec = load_campaign(_small_campaign(tmp_path))
+    for resume in (True, False):
+        with pytest.raises(InputError, match="holds the outputs of another command"):
+            run_campaign(spec, out, resume=resume, progress=False, plots=False)
+    assert (out / "summary.json").read_text() == '{"scenario": "hold_srp", "controller": "pd"}'
+
+
+def test_an_interrupted_resume_leaves_a_summary_that_matches_its_table(
+    small_done, tmp_path, monkeypatch
+):
+    """A SIGTERM during `--resume --runs 20` left the old 10-run summary.json beside a 19-row
+    table; the summary is now written from the table at the interruption."""
+    import json
+    import shutil
+
+    import radopt.campaign.runner as R
+    from radopt.campaign.table import read_rows
+
+    f, done = small_done
+    out = tmp_path / "copy"
+    shutil.copytree(done, out)
+    real = R._run_all
+
+    def one_more_then_stop(spec, client, todo, rows, table, cols, logf, progress):
+        real(spec, client, todo[:1], rows, table, cols, logf, progress)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(R, "_run_all", one_more_then_stop)
+    spec = load_campaign(f, runs=4)
+    with pytest.raises(KeyboardInterrupt):
+        R.run_campaign(spec, out, resume=True, workers=1, progress=False, plots=False)
+    s = json.loads((out / "summary.json").read_text())
+    rows = read_rows(out / "runs.parquet")
+    assert len(rows) == 3 and s["runs"] == 3 and s["status"] == "interrupted"
+    done_s = json.loads((done / "summary.json").read_text())
+    assert done_s["status"] == "complete" and set(s) == set(done_s)

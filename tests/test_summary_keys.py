@@ -1,8 +1,8 @@
 """No public JSON key changes: the key sets of every summary the shipped problems produce
 (summary.json and --json) against tests/data/summary_keys.json, written by the code before
 the settings, the CLI and the run metrics were reorganised (issue 23; tests/summary_keys.py
-writes the file), and written again on purpose once since, for one added key: the closed
-loop's "limits_violated" (issue 25). A key that moved, vanished or was renamed fails here; a
+writes the file), and written again on purpose since, for added keys only: the closed
+loop's "limits_violated" and the campaign's "status" (issue 25). A key that moved, vanished or was renamed fails here; a
 new key does too, until the file is written again on purpose (`python tests/summary_keys.py
 tests/data/summary_keys.json`)."""
 

@@ -37,7 +37,7 @@ from radopt.jsonio import json_safe, write_json
 from radopt.log import logger
 from radopt.outdir import locked_out_dir
 from radopt.pointing import INTERPRETATIONS
-from radopt.provenance import provenance
+from radopt.provenance import file_sha256, provenance
 
 SPEC_NAME = "campaign.json"
 LOG_NAME = "campaign.log"
@@ -98,11 +98,33 @@ def open_client(workers: int | None = None, scheduler: str | None = None):
     return Client(cluster), cluster
 
 
+def read_spec_file(spec_file: Path) -> dict:
+    """A campaign folder's campaign.json, or an InputError naming the file and what is wrong
+    (not JSON, not an object, no fingerprint or spec)."""
+    try:
+        data = json.loads(spec_file.read_text())
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{spec_file}: cannot read the campaign's definition: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(
+            f"{spec_file}: damaged, not JSON ({exc.msg} at line {exc.lineno}, column "
+            f"{exc.colno}); restore it, or run the campaign into a new --out"
+        ) from None
+    if not isinstance(data, dict) or not isinstance(data.get("spec"), dict):
+        raise InputError(f'{spec_file}: not a campaign definition (no "spec" object)')
+    return data
+
+
 def _prepare(spec: CampaignSpec, out: Path, resume: bool) -> dict[int, dict]:
     spec_file = out / SPEC_NAME
     fp = spec.fingerprint()
+    if not spec_file.is_file() and (out / "summary.json").is_file():
+        raise InputError(
+            f"{'--resume: ' if resume else ''}{out}: holds the outputs of another command "
+            f"(summary.json without {SPEC_NAME}); a campaign goes into its own --out"
+        )
     if spec_file.is_file():
-        old = json.loads(spec_file.read_text())
+        old = read_spec_file(spec_file)
         if not resume:
             raise InputError(
                 f"{out}: holds a campaign already ({SPEC_NAME}); pass --resume to continue "
@@ -120,6 +142,7 @@ def _prepare(spec: CampaignSpec, out: Path, resume: bool) -> dict[int, dict]:
         spec_file,
         {
             "fingerprint": fp,
+            "scenario_sha256": file_sha256(spec.scenario),
             "spec": spec.to_json(),
             "provenance": provenance(list(spec.input_files), spec.seed),
         },
@@ -159,6 +182,7 @@ def run_campaign(
     t_start = time.perf_counter()
     with locked_out_dir(out):
         rows = _prepare(spec, out, resume)
+        resumed = len(rows)
         todo = [i for i in range(spec.runs) if i not in rows]
         validate_draws(spec, todo)
         cols = columns(dispersion_columns(spec), spec.sample_columns())
@@ -188,6 +212,15 @@ def run_campaign(
         except KeyboardInterrupt:
             write_table(table, rows, cols)
             _event(logf, "interrupted", done=len(rows))
+            # the summary matches the table: the runs done so far, marked interrupted (an
+            # old summary.json of a resumed campaign must not stand beside a longer table)
+            report = campaign_report(
+                spec, rows, table, time.perf_counter() - t_start, n_new=len(rows) - resumed
+            )
+            report.update(status="interrupted", worst_runs=[], replay_mismatch=[])
+            if plots:
+                report["figures"] = []
+            write_json(out / "summary.json", report)
             raise
         finally:
             if client is not None and own:
@@ -197,6 +230,7 @@ def run_campaign(
             logf.close()
         wall = time.perf_counter() - t_start
         report = campaign_report(spec, rows, table, wall, n_new=len(todo))
+        report["status"] = "complete"
         report["worst_runs"] = worst
         report["replay_mismatch"] = mismatch
         if plots:
@@ -380,13 +414,27 @@ def replay(out_dir: str | Path, run_id: int, dest: str | Path | None = None) -> 
     spec_file = out / SPEC_NAME
     if not spec_file.is_file():
         raise InputError(f"{out}: not a campaign folder (no {SPEC_NAME})")
-    data = json.loads(spec_file.read_text())
-    spec = CampaignSpec.from_json(data["spec"])
+    data = read_spec_file(spec_file)
+    try:
+        spec = CampaignSpec.from_json(data["spec"])
+    except (InputError, TypeError) as exc:
+        raise InputError(f'{spec_file}: its "spec" is not a campaign\'s: {exc}') from None
     if spec.fingerprint() != data.get("fingerprint"):
-        raise RadoptError(
-            f"{out}: the scenario file {spec.scenario} changed since the campaign ran; a "
-            "replay would not fly the same run"
-        )
+        stored = data.get("scenario_sha256")
+        now = file_sha256(spec.scenario)
+        if stored is not None and stored != now:
+            why = f"the scenario file {spec.scenario} changed since the campaign ran"
+        elif stored is not None:
+            why = (
+                f"{spec_file} was edited since the campaign ran (its spec no longer matches "
+                "its fingerprint)"
+            )
+        else:
+            why = (
+                f"the scenario file {spec.scenario} changed or {spec_file} was edited since "
+                "the campaign ran"
+            )
+        raise RadoptError(f"{out}: {why}; a replay would not fly the same run")
     rows = read_rows(out / TABLE_NAME)
     if isinstance(run_id, bool) or not isinstance(run_id, int) or run_id not in rows:
         known = f"0 .. {spec.runs - 1}" if rows else "none yet"

@@ -21,6 +21,7 @@ from radopt.config import Key, TomlReader, read_toml
 from radopt.errors import InputError
 from radopt.mpc.registry import CONTROLLERS
 from radopt.problems import resolve_problem
+from radopt.provenance import file_sha256
 from radopt.settings import REQUIRED, Settings, optional_number, setting
 
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal", "lognormal", "choice")
@@ -323,7 +324,7 @@ class CampaignSpec(Settings):
             {k: v for k, v in r.items() if k in ("metric", "max", "quantile") or v != dflt[k]}
             for r in d["requirements"]
         ]
-        d["scenario_sha256"] = _sha256(Path(self.scenario))
+        d["scenario_sha256"] = file_sha256(self.scenario) or ""  # "": unreadable
         text = json.dumps(d, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()
 
@@ -348,13 +349,6 @@ class CampaignSpec(Settings):
         rest = {k: v for k, v in d.items() if k not in ("dispersions", "requirements")}
         rest["input_files"] = tuple(rest.get("input_files", ()))
         return CampaignSpec(**rest, dispersions=disp, requirements=req)
-
-
-def _sha256(path: Path) -> str:
-    try:
-        return hashlib.sha256(path.read_bytes()).hexdigest()
-    except OSError:
-        return ""
 
 
 def _freeze(v: Any) -> Any:
@@ -441,10 +435,8 @@ def load_campaign(
     if scen is None:
         try:
             scen = resolve_problem(ref, kind="scenario").resolve()
-        except InputError:
-            raise c.fail(
-                "scenario", f"file {ref!r} not found next to the campaign or shipped"
-            ) from None
+        except InputError as exc:  # the shipped catalogue says why (another kind, a typo)
+            raise c.fail("scenario", f"not next to the campaign file: {exc}") from None
     dur = c.key(KEYS, "campaign.duration_s", None) if c.has("duration_s") else None
     if duration_s is not None:
         if isinstance(duration_s, bool) or not (
@@ -505,7 +497,9 @@ def load_campaign(
     try:
         check_dispersions(spec)  # loads the scenario: also checks duration_s against it
     except InputError as exc:
-        if duration_s is not None and "duration" in str(exc):
-            raise InputError(f"--duration: {exc}") from None
+        text = str(exc)
+        if text.startswith("duration_s: "):  # the scenario's check of the run length
+            where = "--duration" if duration_s is not None else f"{fname}: campaign.duration_s"
+            raise InputError(f"{where}: {text.split(': ', 1)[1]}") from None
         raise
     return spec
