@@ -416,3 +416,84 @@ def test_an_interrupted_resume_leaves_a_summary_that_matches_its_table(
     assert len(rows) == 3 and s["runs"] == 3 and s["status"] == "interrupted"
     done_s = json.loads((done / "summary.json").read_text())
     assert done_s["status"] == "complete" and set(s) == set(done_s)
+
+
+# --- the campaign's edges: schedulers, workers ---------------------------------------------
+
+
+def test_a_scheduler_file_that_is_not_json_is_one_line(tmp_path):
+    from radopt.campaign.runner import open_client
+
+    f = tmp_path / "sched.txt"
+    f.write_text("not json")
+    with pytest.raises(
+        InputError, match=r"^--scheduler: .*sched\.txt is not a Dask scheduler file"
+    ):
+        open_client(scheduler=str(f))
+    f.write_text('{"id": "x"}')
+    with pytest.raises(InputError, match=r'holds no scheduler "address"'):
+        open_client(scheduler=str(f))
+    with pytest.raises(InputError, match=r"expected a scheduler address \(tcp://host:port\)"):
+        open_client(scheduler="nonsense")
+
+
+@pytest.mark.parametrize("service", ["nothing", "silent"])
+def test_a_scheduler_address_where_no_scheduler_answers_is_one_line(monkeypatch, service):
+    """Nothing listening, or another service on the port (it accepts, never speaks Dask):
+    40-line tracebacks, once numpy failing to allocate 3 EiB; now one line within the
+    deadline (shortened to 1 s here)."""
+    import socket
+    import threading
+
+    import radopt.campaign.runner as R
+
+    monkeypatch.setattr(R, "SCHEDULER_TIMEOUT_S", 1)
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    port = srv.getsockname()[1]
+    if service == "nothing":
+        srv.close()
+    else:
+        srv.listen()
+        held = []
+        threading.Thread(target=lambda: held.append(srv.accept()), daemon=True).start()
+    try:
+        with pytest.raises(
+            InputError,
+            match=rf"^--scheduler: no Dask scheduler answered at tcp://127\.0\.0\.1:{port} "
+            r"within 1 s",
+        ):
+            R.open_client(scheduler=f"tcp://127.0.0.1:{port}")
+    finally:
+        srv.close()
+
+
+def test_workers_are_capped_by_what_the_machine_holds(monkeypatch, caplog):
+    """--workers 512 on 2 cores was accepted: no result in 300 s, then spawn tracebacks. The
+    local cluster is capped at 4 workers a core and by the memory available, with the reason."""
+    import os
+
+    import dask.distributed
+
+    import radopt.campaign.runner as R
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    pages = {"SC_AVPHYS_PAGES": 2**30 // 4096 * 3, "SC_PAGE_SIZE": 4096}  # 3 GiB
+    monkeypatch.setattr(os, "sysconf", lambda name: pages[name])
+    assert R.workers_cap() == (6, "3.0 GiB available at 512 MiB a worker")
+    pages["SC_AVPHYS_PAGES"] = 2**30 // 4096 * 64
+    assert R.workers_cap() == (8, "2 core(s), at most 4 single-threaded workers a core")
+    seen = {}
+
+    class FakeCluster:
+        def __init__(self, n_workers, **kw):
+            seen["n"] = n_workers
+
+    monkeypatch.setattr(dask.distributed, "LocalCluster", FakeCluster)
+    monkeypatch.setattr(dask.distributed, "Client", lambda cluster: "client")
+    with caplog.at_level("WARNING", logger="radopt"):
+        R.open_client(workers=512)
+    assert seen["n"] == 8
+    assert "--workers 512: capped at 8 (2 core(s), at most 4" in caplog.text
+    R.open_client(workers=3)
+    assert seen["n"] == 3

@@ -65,23 +65,114 @@ def _worker_env() -> dict[str, str]:
     }
 
 
+SCHEDULER_TIMEOUT_S = 10
+"""How long a campaign waits for a Dask scheduler to answer (--scheduler), s."""
+
+WORKER_MEMORY_B = 512 * 2**20
+"""Memory a campaign worker process may take (CasADi, the compiled stage, one run's logs),
+bytes: the local cluster's size is capped by the memory available at this much a worker."""
+
+WORKERS_PER_CORE_MAX = 4
+"""Local workers beyond this many per core only queue for the cores (each is single-threaded)."""
+
+
+def workers_cap() -> tuple[int, str]:
+    """(most local workers this machine holds, why): WORKERS_PER_CORE_MAX a core, and the
+    available memory at WORKER_MEMORY_B a worker."""
+    cores = os.cpu_count() or 1
+    try:
+        avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # no sysconf: the cores decide
+        avail = None
+    cap = WORKERS_PER_CORE_MAX * cores
+    why = f"{cores} core(s), at most {WORKERS_PER_CORE_MAX} single-threaded workers a core"
+    if avail is not None and avail // WORKER_MEMORY_B < cap:
+        cap = int(avail // WORKER_MEMORY_B)
+        why = f"{avail / 2**30:.1f} GiB available at {WORKER_MEMORY_B / 2**20:.0f} MiB a worker"
+    return max(1, cap), why
+
+
+def _scheduler_address(scheduler: str) -> str:
+    """The address of --scheduler: the argument itself (tcp://host:port) or the "address"
+    of a scheduler file; InputError for a file that is not one."""
+    path = Path(scheduler)
+    if path.is_file():
+        try:
+            info = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise InputError(
+                f"--scheduler: {path} is not a Dask scheduler file (JSON with the scheduler's "
+                f"address, written by `dask scheduler --scheduler-file`): {exc}"
+            ) from None
+        address = info.get("address") if isinstance(info, dict) else None
+        if not isinstance(address, str) or not address:
+            raise InputError(f'--scheduler: {path} holds no scheduler "address"')
+        return address
+    if ":" not in scheduler:
+        raise InputError(
+            f"--scheduler: expected a scheduler address (tcp://host:port) or a scheduler "
+            f"file, got {scheduler!r} (no such file)"
+        )
+    return scheduler
+
+
+def _connect(address: str):
+    """A client of the scheduler at address, or a one-line InputError when none answers there
+    within SCHEDULER_TIMEOUT_S: nothing listening, or another service on the port (whose
+    reply Dask may read as a frame length, or never finish the handshake: the attempt runs
+    in a daemon thread with a deadline of its own)."""
+    import logging
+    import threading
+
+    from dask.distributed import Client
+
+    quiet = logging.getLogger("distributed")
+    level = quiet.level
+    quiet.setLevel(logging.CRITICAL)  # its tracebacks of a failed handshake: one line below
+    got: dict[str, Any] = {}
+
+    def attempt() -> None:
+        try:
+            got["client"] = Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
+        except BaseException as exc:  # noqa: BLE001 - reported below, in one line
+            got["error"] = exc
+
+    worker = threading.Thread(target=attempt, name="radopt-scheduler-connect", daemon=True)
+    try:
+        worker.start()
+        worker.join(SCHEDULER_TIMEOUT_S + 5.0)
+    finally:
+        quiet.setLevel(level)
+    if "client" in got:
+        return got["client"]
+    exc = got.get("error")
+    if exc is None:
+        why = "it accepted the connection but never completed Dask's handshake"
+    else:
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        why = f"{type(exc).__name__}: {first[:200]}"
+    raise InputError(
+        f"--scheduler: no Dask scheduler answered at {address} within {SCHEDULER_TIMEOUT_S} s "
+        f"({why})"
+    )
+
+
 def open_client(workers: int | None = None, scheduler: str | None = None):
     """(client, cluster or None): a LocalCluster of single-threaded worker processes (one per
-    core unless workers), or a client of the scheduler at an address (tcp://host:port) or in
-    a scheduler file (``dask scheduler --scheduler-file F``)."""
+    core unless workers, capped by `workers_cap`), or a client of the scheduler at an address
+    (tcp://host:port) or in a scheduler file (``dask scheduler --scheduler-file F``)."""
     import dask
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
-        if Path(scheduler).is_file():
-            return Client(scheduler_file=scheduler, timeout="20s"), None
-        try:
-            return Client(scheduler, timeout="20s"), None
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError(f"--scheduler: cannot reach {scheduler!r}: {exc}") from None
+        return _connect(_scheduler_address(scheduler)), None
     n = workers or os.cpu_count() or 1
     if not (isinstance(n, int) and 1 <= n <= 512):
         raise InputError(f"--workers: must be a whole number in 1 .. 512, got {workers!r}")
+    cap, why = workers_cap()
+    if n > cap:
+        logger.warning("--workers %d: capped at %d (%s)", n, cap, why)
+        n = cap
     env = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **_worker_env()}
     # Dask's default MALLOC_TRIM_THRESHOLD_ = 64 KiB makes glibc hand memory back to the OS
     # on nearly every free: with it, the same runs flown in a plain process took 15-20 %
