@@ -585,10 +585,10 @@ def test_scheduler_file_and_address_reach_the_client(monkeypatch, tmp_path):
             seen.update(address=address, scheduler_file=scheduler_file)
 
     monkeypatch.setattr(dask.distributed, "Client", FakeClient)
-    f = tmp_path / "sched.json"
-    f.write_text("{}")
+    f = tmp_path / "sched.json"  # as `dask scheduler --scheduler-file` writes it
+    f.write_text('{"type": "Scheduler", "address": "tcp://127.0.0.1:8787"}')
     open_client(scheduler=str(f))
-    assert seen == {"address": None, "scheduler_file": str(f)}
+    assert seen == {"address": "tcp://127.0.0.1:8787", "scheduler_file": None}
     open_client(scheduler="tcp://127.0.0.1:8786")
     assert seen == {"address": "tcp://127.0.0.1:8786", "scheduler_file": None}
 

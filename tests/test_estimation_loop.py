@@ -103,7 +103,9 @@ def test_cli_mpc_json_has_the_estimation_keys(capsys, tmp_path, estimator):
     assert all(0.5 < v < 60 for v in e["knowledge_rms_arcsec"])
     assert all(0.5 < v < 60 for v in e["filter_sigma_arcsec"])
     rows = [json.loads(line) for line in (tmp_path / "o" / "log.jsonl").read_text().splitlines()]
-    assert all("knowledge_arcsec" in r for r in rows if not r.get("header"))
+    steps = [r for r in rows if not (r.get("header") or r.get("end"))]
+    assert steps and all("knowledge_arcsec" in r for r in steps)
+    assert rows[-1] == {"end": True, "status": "completed", "error": None, "steps": len(steps)}
 
 
 def test_legacy_noise_keys_are_refused_with_the_mekf(tmp_path):

@@ -451,7 +451,9 @@ def test_sigterm_ends_mpc_like_sigint_with_a_summary(tmp_path):
     rows = [json.loads(ln) for ln in lines]  # every line whole
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted"
-    assert 0 < s["steps"] < 1200 and s["steps"] == len(rows) - 1
+    steps = [r for r in rows if not (r.get("header") or r.get("end"))]
+    assert 0 < s["steps"] < 1200 and s["steps"] == len(steps)
+    assert rows[-1]["end"] and rows[-1]["status"] == "interrupted"  # the log says how it ended
     assert not (out / ".radopt.lock").exists()
 
 

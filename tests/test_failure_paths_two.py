@@ -497,3 +497,32 @@ def test_workers_are_capped_by_what_the_machine_holds(monkeypatch, caplog):
     assert "--workers 512: capped at 8 (2 core(s), at most 4" in caplog.text
     R.open_client(workers=3)
     assert seen["n"] == 3
+
+
+# --- a run's log records how it ended ------------------------------------------------------
+
+
+def test_summarize_reports_a_plant_failure_from_the_log_alone(tmp_path):
+    """`radopt summarize` on the log of a plant_failed run reported pointing and said nothing
+    of the failure (the log held no failure record); the log's end record says it now."""
+    from radopt.mpc.run_log import summarize_log
+    from radopt.mpc.runner import run_closed_loop
+    from radopt.scenario import Disturbances
+
+    d = Disturbances()
+    object.__setattr__(d, "torque_const_Nm", np.array([1e300, 0.0, 0.0]))  # past the checks
+    sc = dataclasses.replace(load_scenario(HOLD, duration_s=3.0), disturbances=d)
+    run = run_closed_loop(sc, "pd", tmp_path / "o", progress=False)
+    assert run.summary["status"] == "plant_failed"
+    s = summarize_log(tmp_path / "o" / "log.jsonl")
+    assert s["status"] == "plant_failed" and "plant integration failed" in s["error"]
+    assert s["pointing_rms_arcsec"] is None and s["steps"] == 0
+    run_closed_loop(load_scenario(HOLD, duration_s=3.0), "pd", tmp_path / "k", progress=False)
+    s = summarize_log(tmp_path / "k" / "log.jsonl")
+    assert s["status"] == "completed" and s["error"] is None and s["steps"] == 3
+    assert s["pointing_rms_arcsec"] is not None  # scored from the step rows (t > 0)
+    # a log cut before its end record (a process killed) says so
+    lines = (tmp_path / "k" / "log.jsonl").read_text().splitlines()
+    cut = tmp_path / "cut.jsonl"
+    cut.write_text("\n".join(lines[:-1]) + "\n")
+    assert summarize_log(cut)["status"] == "incomplete"

@@ -258,7 +258,9 @@ def cmd_summarize(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(s)
         return 0
-    print(f"{path}: {s['scenario']} with {s['controller']}, {s['steps']} steps")
+    print(f"{path}: {s['scenario']} with {s['controller']}, {s['steps']} steps, {s['status']}")
+    if s["error"]:
+        print(f"  the run ended: {s['error']}")
     if s["skipped_lines"]:
         print(f"  {s['skipped_lines']} damaged or incomplete line(s) skipped")
     print(

@@ -75,11 +75,14 @@ def _usable_row(d: Any) -> bool:
 def summarize_log(path: str | Path) -> dict:
     """Rebuild the headline summary from log.jsonl alone (works on a log cut short).
 
-    Damaged lines (cut mid-write, not JSON), rows that are not objects and rows without the
-    keys the summary needs are skipped, counted in "skipped_lines", and reading goes on.
+    "status" and "error" come from the run's end record: completed, interrupted, plant_failed
+    (then no pointing figures) or "incomplete" when the log stops before it. Damaged lines
+    (cut mid-write, not JSON), rows that are not objects and rows without the keys the
+    summary needs are skipped, counted in "skipped_lines", and reading goes on.
     """
     rows: list[dict] = []
     header: dict = {}
+    last: dict = {}  # the end record
     skipped = 0
     with open(path, errors="replace") as fh:
         for line in fh:
@@ -93,6 +96,8 @@ def summarize_log(path: str | Path) -> dict:
                 continue
             if isinstance(d, dict) and d.get("header"):
                 header = d
+            elif isinstance(d, dict) and d.get("end"):
+                last = d
             elif _usable_row(d):
                 rows.append(d)
             else:
@@ -120,9 +125,16 @@ def summarize_log(path: str | Path) -> dict:
         ],
         dtype=float,
     )
+    # how the run ended, from its last record ("incomplete": the log stops before it, e.g. a
+    # process killed); a run whose plant failed has no pointing figures (they would be wrong)
+    status = last.get("status") if isinstance(last.get("status"), str) else "incomplete"
+    if status == "plant_failed":
+        win = steady = np.zeros_like(win)
     return {
         "scenario": header.get("scenario"),
         "controller": header.get("controller"),
+        "status": status,
+        "error": last.get("error"),
         "steps": len(rows),
         "skipped_lines": skipped,
         "pointing_rms_arcsec": float(np.sqrt(np.mean(p[win] ** 2))) if win.any() else None,

@@ -10,6 +10,7 @@ The parts are public: docs/mpc.md writes the same loop by hand.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
@@ -273,6 +274,10 @@ def run_closed_loop(
         interrupted = exc
     finally:
         if log is not None:
+            # how the run ended, for a reader of the log alone (radopt summarize)
+            how = "plant_failed" if stop else ("interrupted" if interrupted else "completed")
+            with contextlib.suppress(OSError, ValueError):
+                log.write({"end": True, "status": how, "error": stop, "steps": done})
             log.close()
         if bar is not None:
             bar.close()
