@@ -335,11 +335,17 @@ def load_design(path: str | Path) -> DesignProblem:
             raise sp.fail("gases", str(exc)) from None
     custom = _custom_teds(root)
     teds = []
-    for name in _strings(sp, "ted", list(CATALOGUE)):
+    names = _strings(sp, "ted", [*CATALOGUE, *custom])  # default: every module, own ones too
+    for name in names:
         try:
             teds.append(get_ted(name, custom))
         except InputError as exc:
             raise sp.fail("ted", str(exc)) from None
+    unused = [n for n in custom if n not in names]
+    if unused:  # a module defined and never tried: never silently ignored
+        raise sp.fail(
+            "ted", f"does not list the [[teds]] module(s) {unused} this file defines ({names})"
+        )
     return DesignProblem.read_tables(
         {"design": d, "space": sp, "objective": ob},
         name=d.string("name", Path(path).stem),

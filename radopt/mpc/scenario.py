@@ -384,6 +384,11 @@ def load_scenario(
     for ph in root.items("phases"):
         ph.unknown_keys(Phase.key_names())
         kind = ph.key(KEYS, "phases.type")
+        takes = {"hold": (), "slew": ("angle_deg",), "spin": ("rate_rpm",)}[kind]
+        for key in ("angle_deg", "rate_rpm"):
+            if ph.has(key) and key not in takes:  # never silently ignored
+                what = f"takes {takes[0]}" if takes else "holds the initial attitude"
+                raise ph.fail(key, f"is not read by a {kind} phase (type = {kind!r} {what})")
         axis = ph.key(KEYS, "phases.axis")
         if not np.linalg.norm(axis) >= 1e-9:
             raise ph.fail("axis", f"must be a non-zero vector, got {axis.tolist()}")

@@ -359,6 +359,14 @@ def load_ocp(path: str | Path) -> OcpProblem:
     mv = root.sub("maneuver")
     mv.unknown_keys(_table_keys("maneuver"))
     kind = mv.key(KEYS, "maneuver.type")
+    # a key the manoeuvre does not read is an error, never silently ignored
+    foreign = {"slew": ("rate_rpm",), "spinup": ("angle_deg", "q_target")}[kind]
+    for key in foreign:
+        if mv.has(key):
+            takes = "rate_rpm" if kind == "spinup" else "angle_deg or q_target"
+            raise mv.fail(key, f"is not read by a {kind} (type = {kind!r} takes {takes})")
+    if kind == "slew" and mv.has("q_target") and mv.has("angle_deg"):
+        raise mv.fail("angle_deg", "give angle_deg (about axis) or q_target, not both")
     q0 = check_unit_quaternion(f"{fname}: maneuver.q0", mv.key(KEYS, "maneuver.q0"))
     axis = mv.key(KEYS, "maneuver.axis")
     if not np.linalg.norm(axis) >= 1e-9:
