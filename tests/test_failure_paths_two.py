@@ -526,3 +526,72 @@ def test_summarize_reports_a_plant_failure_from_the_log_alone(tmp_path):
     cut = tmp_path / "cut.jsonl"
     cut.write_text("\n".join(lines[:-1]) + "\n")
     assert summarize_log(cut)["status"] == "incomplete"
+
+
+# --- a crash of any kind never leaves a lock that blocks the next run ----------------------
+
+
+@pytest.mark.parametrize("signame", ["SIGKILL", "SIGBUS"])
+def test_a_run_killed_by_a_signal_leaves_a_lock_the_next_run_takes_over(tmp_path, signame):
+    """A SIGBUS (the damaged library's crash) or SIGKILL leaves .radopt.lock behind (no code
+    runs at such a death); the next run into the folder finds its pid gone and takes it over."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from radopt.cli import main
+
+    out = tmp_path / "o"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "radopt.cli",
+            "mpc",
+            str(HOLD),
+            "--controller",
+            "pd",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    log = out / "log.jsonl"
+    try:
+        while proc.poll() is None:  # the event: the run is flying (rows logged)
+            if log.exists() and log.read_text().count("\n") >= 3:
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, "the run ended before the signal"
+        os.kill(proc.pid, getattr(signal, signame))
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == -getattr(signal, signame)
+    lock = out / ".radopt.lock"
+    assert lock.read_text().strip() == str(proc.pid)  # left behind by the dead run
+    assert main(["mpc", str(HOLD), "--controller", "pd", "--duration", "2", "--out", str(out)]) == 0
+    assert not lock.exists()
+
+
+def test_the_cli_says_when_it_caps_the_workers(monkeypatch, capsys, tmp_path):
+    import radopt.cli.campaign as C
+    from radopt.cli import main
+
+    seen = {}
+
+    def fake_run(spec, out, **kw):
+        seen.update(kw)
+        raise KeyboardInterrupt  # stop before any cluster starts
+
+    monkeypatch.setattr(C, "workers_cap", lambda: (8, "2 core(s), at most 4 a core"))
+    monkeypatch.setattr(C, "run_campaign", fake_run)
+    f = _small_campaign(tmp_path)
+    main(["campaign", str(f), "--out", str(tmp_path / "o"), "--workers", "16"])
+    err = capsys.readouterr().err
+    assert "radopt: note: --workers 16: capped at 8 (2 core(s), at most 4 a core)" in err
+    assert seen["workers"] == 16  # the library caps it again (and logs why)

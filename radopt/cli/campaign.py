@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from radopt.campaign import load_campaign, replay, run_campaign
 from radopt.campaign.budget import INDICES as B_INDICES
 from radopt.campaign.budget import SOURCES, error_budget, index_name
+from radopt.campaign.runner import workers_cap
 from radopt.cli.args import int_list
 from radopt.cli.output import emit_json, fmt
 from radopt.cli.tables import print_campaign
@@ -28,6 +30,12 @@ def cmd_campaign(args: argparse.Namespace) -> int:
 
     spec = load_campaign(args.target, runs=args.runs, duration_s=args.duration)
     out = Path(args.out or f"results/campaign_{spec.name}")
+    if args.workers is not None and args.scheduler is None:
+        cap, why = workers_cap()
+        if args.workers > cap:  # said where the user looks (the library logs it too)
+            print(
+                f"radopt: note: --workers {args.workers}: capped at {cap} ({why})", file=sys.stderr
+            )
     res = run_campaign(
         spec,
         out,
