@@ -595,3 +595,26 @@ def test_the_cli_says_when_it_caps_the_workers(monkeypatch, capsys, tmp_path):
     err = capsys.readouterr().err
     assert "radopt: note: --workers 16: capped at 8 (2 core(s), at most 4 a core)" in err
     assert seen["workers"] == 16  # the library caps it again (and logs why)
+
+
+def test_a_campaign_where_no_run_completed_exits_1(monkeypatch, capsys, tmp_path):
+    """Every worker died (a damaged library), every run was recorded as KilledWorker, and the
+    campaign exited 0; a campaign with no completed run is now a failure (exit 1, one line)."""
+    import types
+
+    import radopt.cli.campaign as C
+    from radopt.cli import main
+
+    report = {"runs": 2, "completed": 0, "failed": 2, "results": "t", "metrics": {}}
+
+    def fake_run(spec, out, **kw):
+        return types.SimpleNamespace(report=report, out_dir=out, rows={})
+
+    monkeypatch.setattr(C, "run_campaign", fake_run)
+    monkeypatch.setattr(C, "print_campaign", lambda rep: None)
+    f = _small_campaign(tmp_path)
+    assert main(["campaign", str(f), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no run of the campaign completed (2 of 2 failed" in err[0]
+    report.update(completed=1, failed=1)
+    assert main(["campaign", str(f), "--out", str(tmp_path / "o")]) == 0

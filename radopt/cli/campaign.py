@@ -13,7 +13,7 @@ from radopt.campaign.runner import workers_cap
 from radopt.cli.args import int_list
 from radopt.cli.output import emit_json, fmt
 from radopt.cli.tables import print_campaign
-from radopt.errors import InputError
+from radopt.errors import InputError, RadoptError
 from radopt.outdir import locked_out_dir
 from radopt.problems import resolve_problem
 
@@ -49,6 +49,12 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     else:
         print_campaign(res.report)
         print(f"outputs in {out}/ (summary.json, figures/, worst/)")
+    rep = res.report
+    if rep["runs"] > 0 and rep["completed"] == 0:  # e.g. every worker died: never exit 0
+        raise RadoptError(
+            f"no run of the campaign completed ({rep['failed']} of {rep['runs']} failed; their "
+            f"errors are in {out / 'runs.parquet'} and {out / 'failed'}/)"
+        )
     return 0
 
 
