@@ -185,7 +185,9 @@ def test_a_damaged_cached_library_is_rebuilt_never_loaded(tmp_path, kind):
         c = compile_functions([ca.Function("radopt_other", [x], [2 * x])], "radopt_other", "test")
         other = c.library
     _damage(kind, lib, other)
-    assert compiled.library_damage(lib) is None or kind != "foreign_with_its_checksum"
+    # a foreign library with its own checksum passes the check (only loading it fails, and
+    # is caught); every other kind is found before any load
+    assert (compiled.library_damage(lib) is None) == (kind == "foreign_with_its_checksum")
     again = _in_child(cache)
     assert again.returncode == 0, (again.returncode, again.stderr[-2000:])
     assert again.stdout.split() == ["built", "same"], again.stderr

@@ -14,6 +14,7 @@ from radopt.mpc.scenario import load_scenario
 from radopt.problems import resolve_problem
 
 HOLD = resolve_problem("hold_srp")
+Path = type(HOLD)
 
 
 # --- time is never bent: a command latency is a delay, at most one control interval ---------
@@ -478,11 +479,20 @@ def test_workers_are_capped_by_what_the_machine_holds(monkeypatch, caplog):
     import radopt.campaign.runner as R
 
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
-    pages = {"SC_AVPHYS_PAGES": 2**30 // 4096 * 3, "SC_PAGE_SIZE": 4096}  # 3 GiB
-    monkeypatch.setattr(os, "sysconf", lambda name: pages[name])
+    monkeypatch.setattr(R, "_memory_available_B", lambda: 3 * 2**30)
     assert R.workers_cap() == (6, "3.0 GiB available at 512 MiB a worker")
-    pages["SC_AVPHYS_PAGES"] = 2**30 // 4096 * 64
+    monkeypatch.setattr(R, "_memory_available_B", lambda: 64 * 2**30)
     assert R.workers_cap() == (8, "2 core(s), at most 4 single-threaded workers a core")
+    # the memory a process can take is MemAvailable (free plus page cache), when there is one
+    if Path("/proc/meminfo").is_file():
+        text = Path("/proc/meminfo").read_text()
+        want = next(
+            int(ln.split()[1]) * 1024 for ln in text.splitlines() if ln.startswith("MemAvailable:")
+        )
+        monkeypatch.undo()
+        assert abs(R._memory_available_B() - want) < 2**28  # within 256 MiB of a moment ago
+        monkeypatch.setattr(os, "cpu_count", lambda: 2)
+        monkeypatch.setattr(R, "_memory_available_B", lambda: 64 * 2**30)
     seen = {}
 
     class FakeCluster:
@@ -618,3 +628,84 @@ def test_a_campaign_where_no_run_completed_exits_1(monkeypatch, capsys, tmp_path
     assert len(err) == 1 and "no run of the campaign completed (2 of 2 failed" in err[0]
     report.update(completed=1, failed=1)
     assert main(["campaign", str(f), "--out", str(tmp_path / "o")]) == 0
+
+
+# --- the review of the inner loop's guard ---------------------------------------------------
+
+
+def test_a_capped_pair_unwinds_its_integrator():
+    """The anti-windup froze the integrator of any capped pair, also when the error would
+    unwind it: wound up at the current limit, a pair stayed at 1.929 K when asked for 1.5 K
+    (a first-order pair, dT' = b i - dT / 30 s). It integrates unwinding errors now."""
+    from radopt.mpc.inner_loop import InnerLoop
+    from radopt.spacecraft.loader import load_spacecraft
+
+    sc = load_spacecraft()
+    il = InnerLoop(sc, 1.0)
+    dT = np.zeros(sc.n_pairs)
+    for k in range(660):
+        cmd = np.full(sc.n_pairs, 2.0 if k < 60 else 1.5)
+        i = il.command(cmd, dT)
+        dT = dT + (il.b * i - dT / 30.0) * 1.0  # Euler, 1 s: the toy pair
+        assert np.all(np.abs(dT) <= 2.0 + 1e-12)
+    np.testing.assert_allclose(dT, 1.5, atol=0.02)
+
+
+def test_the_guard_allows_for_the_command_latency_and_refuses_an_allowance_past_the_limit():
+    """With a command latency the previous command still acts after the sample: the guard
+    counts it as measurement age. An allowance at or past dT_max (every cap 0: the PD and the
+    torque MPC commanding nothing for the whole run) is an error naming the keys."""
+    from radopt.mpc.runner import measurement_uncertainty
+
+    sc = load_scenario(HOLD, duration_s=5.0, estimator="truth")
+    late = dataclasses.replace(sc, command_latency_s=0.5)
+    assert measurement_uncertainty(late)["measurement_age_s"] == 0.5
+    slow = dataclasses.replace(sc, delay_steps=4)  # 4 s old at up to 0.557 K/s: 2.23 K
+    from radopt.mpc.runner import make_controller
+
+    with pytest.raises(InputError, match=r"dT guard: .* is at least limits\.dT_max_K = 2 K"):
+        make_controller(slow, "pd")
+    assert make_controller(dataclasses.replace(sc, delay_steps=3), "pd") is not None
+
+
+def test_a_run_that_stops_on_an_error_of_the_code_is_not_logged_as_completed(monkeypatch, tmp_path):
+    import json
+
+    import radopt.mpc.runner as R
+
+    real, calls = R.apply_command, []
+
+    def fails_at_step_3(*a, **k):
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("a bug")
+        return real(*a, **k)
+
+    monkeypatch.setattr(R, "apply_command", fails_at_step_3)
+    with pytest.raises(RuntimeError, match="a bug"):
+        R.run_closed_loop(load_scenario(HOLD, duration_s=5.0), "pd", tmp_path / "o", progress=False)
+    end = json.loads((tmp_path / "o" / "log.jsonl").read_text().splitlines()[-1])
+    assert end["end"] and end["status"] == "error" and end["steps"] == 2
+
+
+def test_an_own_ted_module_of_a_shipped_name_is_tried_once(tmp_path):
+    from radopt.design.problem import load_design
+
+    text = resolve_problem("design_3u").read_text()
+    lines = [ln for ln in text.splitlines() if not ln.startswith("ted = ")]  # the default list
+    own = (
+        '\n[[teds]]\nname = "TEC-7-1.0"\nseebeck_V_per_K = 3e-3\nresistance_ohm = 0.2\n'
+        "conductance_W_per_K = 0.01\ncurrent_max_A = 2.0\nvoltage_max_V = 1.0\n"
+        "mass_kg = 5e-4\nside_m = 5e-3\n"
+    )
+    f = tmp_path / "d.toml"
+    f.write_text(
+        "\n".join(lines).replace(
+            'spacecraft = "spacecraft/',
+            f'spacecraft = "{resolve_problem("design_3u").parent}/spacecraft/',
+        )
+        + own
+    )
+    names = [t.name for t in load_design(f).teds]
+    assert sorted(names) == sorted(set(names)) and "TEC-7-1.0" in names
+    assert next(t for t in load_design(f).teds if t.name == "TEC-7-1.0").seebeck_V_per_K == 3e-3

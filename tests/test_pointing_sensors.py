@@ -150,12 +150,13 @@ def test_dac_quantises_every_command_to_its_step():
     run = run_closed_loop(sc, "pd", progress=False)
     k = run.u / step
     assert np.allclose(k, np.round(k), atol=1e-9) and np.abs(run.u).max() > 0
-    # quantise_command by hand at a 6.25 mA step: 0.0101 / 0.00625 = 1.62 -> 2 steps =
-    # 12.5 mA; -0.0040 / 0.00625 = -0.64 -> -1 step
+    # quantise_command by hand at a 6.25 mA step, towards zero (never past a guard's cap):
+    # 0.0101 / 0.00625 = 1.62 -> 1 step = 6.25 mA; -0.0040 / 0.00625 = -0.64 -> 0;
+    # -0.0130 / 0.00625 = -2.08 -> -2 steps
     from radopt.mpc.supervisor import Command
 
-    c = Command(np.array([0.0101, -0.0040]), None, None, "controller")
-    assert quantise_command(c, step).currents_A.tolist() == pytest.approx([0.0125, -0.00625])
+    c = Command(np.array([0.0101, -0.0040, -0.0130]), None, None, "controller")
+    assert quantise_command(c, step).currents_A.tolist() == pytest.approx([0.00625, 0.0, -0.0125])
 
 
 def test_mpc_horizon_is_a_time_whatever_the_control_rate(caplog):

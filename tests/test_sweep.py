@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import math
+import re
 import signal
 import sys
 import tomllib
@@ -223,7 +224,13 @@ def classify(kind: str, name: str, value, inside: bool, tmp: Path) -> tuple[str,
     except InputError as exc:
         msg = str(exc)
         one_line = "\n" not in msg and fname in msg
-        if one_line and (inside or name.rsplit(".", 1)[-1] in msg):
+        last = name.rsplit(".", 1)[-1]
+        if inside and re.search(rf"{re.escape(last)}: (each component )?must be [<>]=? ", msg):
+            bounds = {f"{b:g}" for b in (key.lo, key.hi) if b is not None}
+            shown = re.search(r"must be [<>]=? ([^ ,]+)", msg)
+            if shown and shown.group(1) in bounds:  # refused by its own declared range
+                return "range_contradiction", msg
+        if one_line and (inside or last in msg):
             return "clear_error", msg
         return "unclear_error", msg
     except _Timeout:

@@ -76,14 +76,27 @@ WORKERS_PER_CORE_MAX = 4
 """Local workers beyond this many per core only queue for the cores (each is single-threaded)."""
 
 
+def _memory_available_B() -> int | None:
+    """Memory a new process can take without swapping, bytes: MemAvailable of /proc/meminfo
+    (free memory plus the page cache the kernel gives back), else the free pages; None when
+    neither can be read."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
 def workers_cap() -> tuple[int, str]:
     """(most local workers this machine holds, why): WORKERS_PER_CORE_MAX a core, and the
     available memory at WORKER_MEMORY_B a worker."""
     cores = os.cpu_count() or 1
-    try:
-        avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):  # no sysconf: the cores decide
-        avail = None
+    avail = _memory_available_B()
     cap = WORKERS_PER_CORE_MAX * cores
     why = f"{cores} core(s), at most {WORKERS_PER_CORE_MAX} single-threaded workers a core"
     if avail is not None and avail // WORKER_MEMORY_B < cap:
@@ -133,9 +146,13 @@ def _connect(address: str):
 
     def attempt() -> None:
         try:
-            got["client"] = Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
+            client = Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
         except BaseException as exc:  # noqa: BLE001 - reported below, in one line
             got["error"] = exc
+            return
+        got["client"] = client
+        if got.get("abandoned"):  # it answered after the deadline: nobody will use it
+            client.close()
 
     worker = threading.Thread(target=attempt, name="radopt-scheduler-connect", daemon=True)
     try:
@@ -143,7 +160,8 @@ def _connect(address: str):
         worker.join(SCHEDULER_TIMEOUT_S + 5.0)
     finally:
         quiet.setLevel(level)
-    if "client" in got:
+    got["abandoned"] = True
+    if "client" in got and not worker.is_alive():
         return got["client"]
     exc = got.get("error")
     if exc is None:
@@ -171,7 +189,8 @@ def open_client(workers: int | None = None, scheduler: str | None = None):
         raise InputError(f"--workers: must be a whole number in 1 .. 512, got {workers!r}")
     cap, why = workers_cap()
     if n > cap:
-        logger.warning("--workers %d: capped at %d (%s)", n, cap, why)
+        asked = f"--workers {n}" if workers else f"{n} workers (one per core)"
+        logger.warning("%s: capped at %d (%s)", asked, cap, why)
         n = cap
     env = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **_worker_env()}
     # Dask's default MALLOC_TRIM_THRESHOLD_ = 64 KiB makes glibc hand memory back to the OS

@@ -335,7 +335,8 @@ def load_design(path: str | Path) -> DesignProblem:
             raise sp.fail("gases", str(exc)) from None
     custom = _custom_teds(root)
     teds = []
-    names = _strings(sp, "ted", [*CATALOGUE, *custom])  # default: every module, own ones too
+    # default: every module, the file's own ones too (one of a shipped name replaces it)
+    names = _strings(sp, "ted", list(dict.fromkeys([*CATALOGUE, *custom])))
     for name in names:
         try:
             teds.append(get_ted(name, custom))

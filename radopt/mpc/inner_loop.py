@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from radopt.errors import InputError
 from radopt.physics.vane_thermal import (
     TedArrays,
     pair_command_power_coefficients,
@@ -75,12 +76,21 @@ class InnerLoop:
             np.max(GAIN_MARGIN * b * self.i_max)
         )
         self.horizon_s = dt_s if horizon_s is None else float(horizon_s)
+        if self.dT_uncertainty_K >= self.dT_max_K:  # every cap would be 0: refuse, say why
+            raise InputError(
+                f"the inner loop's dT guard: what the measured dT may miss "
+                f"({self.dT_uncertainty_K:.4g} K: the thermistors' allowance, plus "
+                f"{measurement_age_s:g} s of measurement age (sensors.delay_steps, "
+                f"problem.command_latency_s) at the largest dT rate) is at least "
+                f"limits.dT_max_K = {self.dT_max_K:g} K: no current could be commanded"
+            )
         # dP/d(dT) per ampere of a pair: the Seebeck term of pair_command_power_coefficients
         self._seebeck = np.asarray(
             pair_command_power_coefficients(self.teds, 1.0, 0.0, 0.0)[0], dtype=float
         )
         self.last_scale = 1.0
         self.last_dT_capped = np.zeros(sc.n_pairs, dtype=bool)
+        self._winding = np.zeros(sc.n_pairs, dtype=bool)
 
     def dT_cap_A(self, i_A: np.ndarray, dT_meas_K: np.ndarray) -> np.ndarray:
         """The largest |current| of each pair (A, in the direction of i_A) that cannot take the
@@ -120,11 +130,15 @@ class InnerLoop:
         the module docstring); ``last_scale`` is the factor it applied (1: inactive).
         """
         e = dT_cmd_K - dT_meas_K
-        i = self.k_ff * dT_cmd_K + self.kp * e + self.ki * (self.integ + e * self.dt)
-        i = np.clip(i, -self.i_max, self.i_max)
+        raw = self.k_ff * dT_cmd_K + self.kp * e + self.ki * (self.integ + e * self.dt)
+        i = np.clip(raw, -self.i_max, self.i_max)
         cap = self.dT_cap_A(i, dT_meas_K)
         self.last_dT_capped = np.abs(i) > cap
         i = np.sign(i) * np.minimum(np.abs(i), cap)
+        # anti-windup (conditional integration): a pair held below what it asks for (the
+        # current limit or the dT cap) integrates only an error that unwinds the integrator
+        held = (np.abs(raw) > self.i_max) | self.last_dT_capped
+        self._winding = held & (np.sign(e) == np.sign(raw))
         self.last_scale = 1.0
         if Ta_K is not None:
             lin, quad = self.power_bound_coefficients(i, Ta_K, Tb_K)
@@ -132,6 +146,5 @@ class InnerLoop:
             if s < 1.0:
                 self.last_scale = s * (1 - 1e-6)
                 return i * self.last_scale  # saturated: no integration (anti-windup)
-        # anti-windup: a pair held at its dT cap does not integrate
-        self.integ += np.where(self.last_dT_capped, 0.0, e * self.dt)
+        self.integ += np.where(self._winding, 0.0, e * self.dt)
         return i

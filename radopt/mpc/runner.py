@@ -71,8 +71,10 @@ def measurement_uncertainty(sc: MpcScenario) -> dict[str, float]:
     """How far the vane temperatures the controller sees may be from the truth, for the
     torque-level power guard: the estimator's dT knowledge (the loader's
     scenario.dT_knowledge_K, the same allowance the NMPC's dT bound makes), or the truth
-    sensing's delay (exact, but delay_steps intervals old)."""
+    sensing's delay (exact, but delay_steps intervals old), and the command latency (the
+    previous command still acts that long after the sample the new one is computed from)."""
     age = sc.delay_steps * sc.dt_s if sc.estimator.type == "truth" else 0.0
+    age += sc.command_latency_s
     return {"dT_uncertainty_K": sc.nmpc.dT_uncertainty_K, "measurement_age_s": age}
 
 
@@ -232,6 +234,7 @@ def run_closed_loop(
     los_B = sc.pointing.boresight_B or sc.sensors.star_tracker.boresight_B
     point[0] = pointing_error_arcsec(lay.quaternion(x), sc.reference_at(0.0), los_B)
     done, stop, interrupted = 0, None, None  # steps completed; why the run ended early
+    finished = False  # the loop ran to its end (or to a plant failure it records)
     try:
         for k in range(k_steps):
             t = k * sc.dt_s
@@ -270,14 +273,22 @@ def run_closed_loop(
             if bar is not None:
                 bar.update(1)
             check_terminated()  # a SIGTERM whose exception C code swallowed still stops the run
+        finished = True
     except KeyboardInterrupt as exc:  # SIGINT (or SIGTERM via the CLI): keep what was done
         interrupted = exc
     finally:
         if log is not None:
             # how the run ended, for a reader of the log alone (radopt summarize)
-            how = "plant_failed" if stop else ("interrupted" if interrupted else "completed")
+            if stop:
+                how, why = "plant_failed", stop
+            elif interrupted:
+                how, why = "interrupted", None
+            elif finished:
+                how, why = "completed", None
+            else:  # an exception of the code itself ends the run: say so
+                how, why = "error", "the run stopped on an error (see the command's message)"
             with contextlib.suppress(OSError, ValueError):
-                log.write({"end": True, "status": how, "error": stop, "steps": done})
+                log.write({"end": True, "status": how, "error": why, "steps": done})
             log.close()
         if bar is not None:
             bar.close()
@@ -306,10 +317,12 @@ def run_closed_loop(
 
 
 def quantise_command(cmd: Command, step_A: float) -> Command:
-    """The command as the DAC sends it: each current rounded to the step (0: as is), A."""
+    """The command as the DAC sends it: each current rounded to the step towards zero (0: as
+    is), A. Towards zero, so the DAC never takes a current past the guards' caps (the dT and
+    power limits hold for the current sent, not only for the one computed)."""
     if step_A <= 0:
         return cmd
-    return dataclasses.replace(cmd, currents_A=step_A * np.round(cmd.currents_A / step_A))
+    return dataclasses.replace(cmd, currents_A=step_A * np.trunc(cmd.currents_A / step_A))
 
 
 def apply_command(plant: Plant, x, u_sent, u_new, latency_s: float, params) -> np.ndarray:
