@@ -204,13 +204,20 @@ def test_nmpc_dT_bound_allows_for_what_the_thermistors_miss():
     assert float(g[0][0]) > ubg[0]  # 1.98 K breaks the tightened bound (0.995 x 1.9717 K)
     with pytest.raises(ValueError, match="sensors.thermistors.sigma_K"):
         FullNMPC(m, sc.controller_params, dataclasses.replace(s, dT_uncertainty_K=1.0))
-    # thermistors too poor for the NMPC: the scenario still loads and flies the PD
+    # thermistors too poor for the NMPC: the scenario still loads and flies the PD, its dT
+    # guard keeping the allowance (4 sqrt(2) 0.2 = 1.13 K of the 2 K)
     from radopt.mpc.runner import make_controller
 
     noisy = load_scenario(
+        resolve_problem("hold_srp"), overrides={"sensors.thermistors.sigma_K": 0.2}
+    )
+    assert noisy.nmpc.dT_uncertainty_K == pytest.approx(4 * np.sqrt(2) * 0.2)
+    assert make_controller(noisy, "pd").name == "pd"
+    # past the whole limit (4 sqrt(2) 0.5 = 2.83 K) the PD would command nothing: refused
+    worse = load_scenario(
         resolve_problem("hold_srp"), overrides={"sensors.thermistors.sigma_K": 0.5}
     )
-    assert noisy.nmpc.dT_uncertainty_K == pytest.approx(4 * np.sqrt(2) * 0.5)
-    assert make_controller(noisy, "pd").name == "pd"
+    with pytest.raises(ValueError, match=r"dT guard: .*sensors\.thermistors\.sigma_K"):
+        make_controller(worse, "pd")
     with pytest.raises(ValueError, match="limits.dT_max_K = 2 K less"):
         make_controller(noisy, "full")

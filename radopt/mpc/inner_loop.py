@@ -79,7 +79,8 @@ class InnerLoop:
         if self.dT_uncertainty_K >= self.dT_max_K:  # every cap would be 0: refuse, say why
             raise InputError(
                 f"the inner loop's dT guard: what the measured dT may miss "
-                f"({self.dT_uncertainty_K:.4g} K: the thermistors' allowance, plus "
+                f"({self.dT_uncertainty_K:.4g} K: the thermistors' allowance, 4 sqrt(2) "
+                f"sensors.thermistors.sigma_K + quantisation_K, plus "
                 f"{measurement_age_s:g} s of measurement age (sensors.delay_steps, "
                 f"problem.command_latency_s) at the largest dT rate) is at least "
                 f"limits.dT_max_K = {self.dT_max_K:g} K: no current could be commanded"
