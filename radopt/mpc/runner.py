@@ -279,6 +279,7 @@ def run_closed_loop(
     finally:
         if log is not None:
             # how the run ended, for a reader of the log alone (radopt summarize)
+            why: str | None
             if stop:
                 how, why = "plant_failed", stop
             elif interrupted:
