@@ -274,6 +274,13 @@ def _unit(spec: Key) -> str:
     return f" {spec.unit}" if spec.unit and spec.unit != "1" else ""
 
 
+def table_keys(keys: dict[str, Key], table: str) -> set[str]:
+    """The TOML key names of `table` in a key table ("table.key" -> Key): what its
+    unknown-key check accepts."""
+    prefix = table + "."
+    return {k[len(prefix) :] for k in keys if k.startswith(prefix)}
+
+
 def keys_markdown(keys: dict[str, Key]) -> str:
     """A Markdown table of `keys`: key, accepted values, unit, default and meaning."""
     rows = ["| key | accepted | unit | default | meaning |", "|---|---|---|---|---|"]

@@ -424,6 +424,15 @@ class Settings:
         raise KeyError(f"{self.TABLE}.{key}")
 
 
+def built_in_file(fname: str, cls: type, **values: Any) -> Any:
+    """cls(**values), its InputError (a settings object names the key) prefixed by the file
+    it was read from."""
+    try:
+        return cls(**values)
+    except InputError as exc:
+        raise InputError(f"{fname}: {exc}") from None
+
+
 def unit_vector(obj: Settings, field: str) -> None:
     """Normalise a field of 3 numbers to unit length (None stays None); InputError naming
     the key unless it is 3 finite numbers of norm 1 within 1e-3."""

@@ -42,7 +42,7 @@ _PARAMS = {
 
 def _key_value(meaning: str, lo: float = -1e12, **kw: Any) -> Any:
     """An optional number of a dispersion, in the dispersed key's unit."""
-    return setting(None, meaning, "key's", lo=lo, hi=1e12, kind="number", optional=True, **kw)
+    return optional_number(meaning, "key's", lo=lo, hi=1e12, **kw)
 
 
 @dataclass(frozen=True)
@@ -426,7 +426,7 @@ def load_campaign(
     root = TomlReader(fname, data)
     root.unknown_keys({"campaign", "dispersions", "requirements"})
     c = root.sub("campaign")
-    c.unknown_keys(set(k.split(".", 1)[1] for k in KEYS if k.startswith("campaign.")))
+    c.unknown_keys(CampaignSpec.key_names())
     ref = c.key(KEYS, "campaign.scenario")
     scen = None
     for cand in (path.parent / ref,):

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
-from radopt.config import Key, TomlReader
+from radopt.config import Key, TomlReader, table_keys
 from radopt.design.layout import FACES
 from radopt.design.teds import CATALOGUE, TedModule, get_ted
 from radopt.errors import InputError
@@ -287,11 +287,6 @@ KEYS: dict[str, Key] = dict(
 DesignProblem and TedModule declare."""
 
 
-def _table_keys(table: str) -> set[str]:
-    prefix = table + "."
-    return {k[len(prefix) :] for k in KEYS if k.startswith(prefix)}
-
-
 def _strings(r: TomlReader, key: str, default: list[str] | None = None) -> list[str]:
     if key not in r.data:
         if default is None:
@@ -324,7 +319,7 @@ def load_design(path: str | Path) -> DesignProblem:
     sp = root.sub("space")
     ob = root.sub("objective", required=False)
     for table in (d, sp, ob):
-        table.unknown_keys(_table_keys(table.path))
+        table.unknown_keys(table_keys(KEYS, table.path))
     sc = resolve_spacecraft(d, Path(path).parent)  # design.spacecraft, as a scenario's
     sc_faces = sorted({p.face for p in sc.pairs}, key=FACES.index)
     gases = []

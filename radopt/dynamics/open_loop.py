@@ -11,7 +11,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from radopt.config import Key, TomlReader
+from radopt.config import Key, TomlReader, table_keys
 from radopt.dynamics.layout import pair_tag
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
@@ -229,7 +229,7 @@ def load_open_loop(path: str | Path) -> OpenLoopProblem:
         },  # the spacecraft is [problem] spacecraft; a top-level one would be ignored
     )
     pr = root.sub("problem")
-    pr.unknown_keys({k.split(".", 1)[1] for k in KEYS if k.startswith("problem.")} | {"spacecraft"})
+    pr.unknown_keys(table_keys(KEYS, "problem") | {"spacecraft"})
     sc = resolve_spacecraft(pr, path.parent)
     actuator = pr.key(KEYS, "problem.actuator")
     controls = pr.key(KEYS, "problem.controls")

@@ -5,11 +5,11 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
-from radopt.config import Key
+from radopt.config import Key, table_keys
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
 from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
@@ -46,7 +46,7 @@ from radopt.scenario import (
     read_mismatch,
     resolve_spacecraft,
 )
-from radopt.settings import REQUIRED, Settings, setting, setting_of_key
+from radopt.settings import REQUIRED, Settings, built_in_file, setting, setting_of_key
 
 RPM = 2 * np.pi / 60
 
@@ -284,11 +284,6 @@ def _scenario_keys() -> dict[str, Key]:
 KEYS: dict[str, Key] = _scenario_keys()
 
 
-def _table_keys(table: str) -> set[str]:
-    prefix = table + "."
-    return {k[len(prefix) :] for k in KEYS if k.startswith(prefix)}
-
-
 """Keys of a closed-loop scenario file read here beyond radopt.scenario.KEYS, the [sensors.*] /
 [estimator] tables of radopt.estimation.config and the settings tables (settings_tables):
 those MpcScenario and Phase declare, and the [[failures]] and [limits] keys."""
@@ -331,12 +326,12 @@ def load_scenario(
         overrides,
     )
     pr = root.sub("problem")
-    pr.unknown_keys(_table_keys("problem") | {"spacecraft"})
+    pr.unknown_keys(table_keys(KEYS, "problem") | {"spacecraft"})
     sc = resolve_spacecraft(pr, path.parent)
     # the limits in force: [limits] here over the spacecraft file's over the one default;
     # every controller, the allocator and the inner loop read them from the model's spacecraft
     lim = root.sub("limits", required=False)
-    lim.unknown_keys(_table_keys("limits"))
+    lim.unknown_keys(table_keys(KEYS, "limits"))
     sc = effective_limits(lim, KEYS, sc)
     dist = read_disturbances(root)
     model = AttitudeModel(sc, actuator="thermal", controls="pair", srp=dist.srp)
@@ -404,7 +399,7 @@ def load_scenario(
         if t_ph > file_dur:
             raise ph.fail("t_s", f"{t_ph!r} s is after the end of the run ({file_dur:g} s)")
         phases.append(
-            _in_file(
+            built_in_file(
                 root.fname, Phase, t_start_s=t_ph, reference=ref, label=ph.string("label", kind)
             )
         )
@@ -430,7 +425,7 @@ def load_scenario(
                 )
     fails = []
     for f in root.items("failures") if root.has("failures") else []:
-        f.unknown_keys(_table_keys("failures"))
+        f.unknown_keys(table_keys(KEYS, "failures"))
         pair = f.key(KEYS, "failures.pair")
         if pair >= sc.n_pairs:
             raise f.fail(
@@ -494,8 +489,8 @@ def load_scenario(
     )
     tq = root.sub("torque", required=False)
     act = root.sub("actuator", required=False)
-    act.unknown_keys(_table_keys("actuator"))
-    return _in_file(
+    act.unknown_keys(table_keys(KEYS, "actuator"))
+    return built_in_file(
         root.fname,
         MpcScenario,
         dac_bits=act.key(KEYS, "actuator.dac_bits"),
@@ -530,14 +525,6 @@ def load_scenario(
         limits=limits_report(sc, {"knudsen": (list(nmpc.knudsen), kn_src)}),
         input_files=tuple(p for p in (path, Path(sc.source)) if str(p)),
     )
-
-
-def _in_file(fname: str, cls: type, **values) -> Any:
-    """cls(**values), its InputError (naming the key) prefixed by the file name."""
-    try:
-        return cls(**values)
-    except InputError as exc:
-        raise InputError(f"{fname}: {exc}") from None
 
 
 def dT_knowledge_K(estimator_type: str, sensors: SensorConfig) -> float:

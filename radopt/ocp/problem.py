@@ -12,7 +12,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from radopt.config import Key, TomlReader
+from radopt.config import Key, TomlReader, table_keys
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
 from radopt.dynamics.quaternion import check_unit_quaternion, quat_from_axis_angle, quat_multiply
@@ -24,7 +24,14 @@ from radopt.scenario import (
     read_disturbances,
     resolve_spacecraft,
 )
-from radopt.settings import REQUIRED, Settings, optional_number, setting, setting_like
+from radopt.settings import (
+    REQUIRED,
+    Settings,
+    built_in_file,
+    optional_number,
+    setting,
+    setting_like,
+)
 from radopt.spacecraft.geometry import effectiveness_matrix_Nm_per_K, max_torque_along
 from radopt.spacecraft.model import Limits, Spacecraft
 
@@ -329,20 +336,6 @@ def axis_authority_Nm(sc: Spacecraft, dT_max_K: float) -> np.ndarray:
     return np.array([max_torque_along(B, umax, e) for e in np.eye(3)])
 
 
-def _table_keys(table: str) -> set[str]:
-    prefix = table + "."
-    return {k[len(prefix) :] for k in KEYS if k.startswith(prefix)}
-
-
-def _built(fname: str, cls: type, values: dict[str, Any]) -> Any:
-    """cls(**values) with its InputError prefixed by the file name (a settings object checks
-    itself on construction and names the key; the file adds where it came from)."""
-    try:
-        return cls(**values)
-    except InputError as exc:
-        raise InputError(f"{fname}: {exc}") from None
-
-
 def load_ocp(path: str | Path) -> OcpProblem:
     """Read and validate an OCP problem file (see problems/slew_90deg.toml)."""
     root, path = open_problem(
@@ -350,14 +343,14 @@ def load_ocp(path: str | Path) -> OcpProblem:
     )
     fname = root.fname
     pr = root.sub("problem")
-    pr.unknown_keys(_table_keys("problem") | {"spacecraft"})
+    pr.unknown_keys(table_keys(KEYS, "problem") | {"spacecraft"})
     sc = resolve_spacecraft(pr, path.parent)
     actuator = pr.key(KEYS, "problem.actuator")
     dist = read_disturbances(root)
     model = AttitudeModel(sc, actuator=actuator, controls="pair", srp=dist.srp)
     params = dist.params_at(model.nominal_params(), 0.0)
     mv = root.sub("maneuver")
-    mv.unknown_keys(_table_keys("maneuver"))
+    mv.unknown_keys(table_keys(KEYS, "maneuver"))
     kind = mv.key(KEYS, "maneuver.type")
     # a key the manoeuvre does not read is an error, never silently ignored
     foreign = {"slew": ("rate_rpm",), "spinup": ("angle_deg", "q_target")}[kind]
@@ -388,7 +381,7 @@ def load_ocp(path: str | Path) -> OcpProblem:
     if np.dot(qt, q0) < 0:
         qt = -qt  # the short way round
     lim = root.sub("limits", required=False)
-    lim.unknown_keys(_table_keys("limits"))
+    lim.unknown_keys(table_keys(KEYS, "limits"))
     dT_max = lim.key(KEYS, "limits.dT_max_K", sc.limits.dT_max_K)
     if lim.has("torque_max_Nm"):
         tau_box = lim.key(KEYS, "limits.torque_max_Nm", None)
@@ -402,7 +395,7 @@ def load_ocp(path: str | Path) -> OcpProblem:
         "torque_max_Nm": tau_box,
         "margin": lim.key(KEYS, "limits.margin"),
     }
-    limits = _built(fname, OcpLimits, limit_values)
+    limits = built_in_file(fname, OcpLimits, **limit_values)
     check_current_limit(lim, sc, limits.current_max_A)
     grid = GridSettings.read(root.sub("grid", required=False))
     sol = root.sub("solver", required=False)
@@ -434,7 +427,7 @@ def load_ocp(path: str | Path) -> OcpProblem:
         "grid": grid,
         "solver": solver,
     }
-    return _built(fname, OcpProblem, values)
+    return built_in_file(fname, OcpProblem, **values)
 
 
 _RADOPT_SOLVER_KEYS = ("max_wall_time_s", "compiled")

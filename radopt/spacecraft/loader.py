@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from radopt.config import Key, read_toml
+from radopt.config import Key, read_toml, table_keys
 from radopt.config import TomlReader as _Reader
 from radopt.errors import InputError
 from radopt.log import logger
@@ -93,10 +93,6 @@ body, surface, limits, vane and TED keys are those the dataclasses declare
 (radopt.spacecraft.model, radopt.physics.ted: a value built in code is checked as a file's)."""
 
 
-def _table_keys(table: str) -> set[str]:
-    return {k.split(".", 1)[1] for k in KEYS if k.startswith(table + ".")}
-
-
 def _inertia(r: _Reader, fname: str) -> np.ndarray:
     """spacecraft.inertia_kgm2 checked as Spacecraft checks it (errors name the file)."""
     if not r.has("inertia_kgm2"):
@@ -130,14 +126,14 @@ def _vane(r: _Reader, inherited: Vane | None) -> Vane:
             raise r.fail("vane", "missing table")
         return base
     v = r.sub("vane")
-    v.unknown_keys(_table_keys("vane"))
+    v.unknown_keys(table_keys(KEYS, "vane"))
     d = base.__dict__ if base is not None else {}
 
     def get(key: str):
         name = f"vane.{key}"
         return v.key(KEYS, name, d.get(key, KEYS[name].default))
 
-    return Vane(**{key: get(key) for key in _table_keys("vane")})
+    return Vane(**{key: get(key) for key in table_keys(KEYS, "vane")})
 
 
 def _ted(r: _Reader, inherited: TedParams | None) -> TedParams:
@@ -145,7 +141,7 @@ def _ted(r: _Reader, inherited: TedParams | None) -> TedParams:
     if not r.has("ted"):
         return base
     t = r.sub("ted")
-    names = _table_keys("ted")
+    names = table_keys(KEYS, "ted")
     t.unknown_keys(names)
     return TedParams(**{k: t.key(KEYS, f"ted.{k}", getattr(base, k)) for k in sorted(names)})
 
@@ -220,7 +216,7 @@ def spacecraft_from_dict(data: dict, *, fname: str = "<dict>", source: str = "")
     lim = root.sub("limits", required=False)
     th = root.sub("thermal", required=False)
     for table in (body, surf, lim, th):
-        table.unknown_keys(_table_keys(table.path))
+        table.unknown_keys(table_keys(KEYS, table.path))
     specular = surf.key(KEYS, "surface.specular")
     diffuse = surf.key(KEYS, "surface.diffuse")
     if specular + diffuse > 1.0:
@@ -281,7 +277,9 @@ def spacecraft_from_dict(data: dict, *, fname: str = "<dict>", source: str = "")
         power_max_W=lim.key(KEYS, "limits.power_max_W"),
         current_max_A=lim.key(KEYS, "limits.current_max_A", rating),
         sources=tuple(
-            (k, f"spacecraft file {fname}") for k in sorted(_table_keys("limits")) if lim.has(k)
+            (k, f"spacecraft file {fname}")
+            for k in sorted(table_keys(KEYS, "limits"))
+            if lim.has(k)
         ),
     )
     if limits.current_max_A is not None and limits.current_max_A > rating:
