@@ -51,6 +51,10 @@ def write_json(path: Any, obj: Any) -> Path:
     path = Path(path)
     text = json_text(obj)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text + "\n")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(text + "\n")
+        os.replace(tmp, path)
+    except BaseException:  # an interrupt or a full disk: no half file left beside the old one
+        tmp.unlink(missing_ok=True)
+        raise
     return path

@@ -124,6 +124,7 @@ __all__ = [
     "Terminated",
     "check_terminated",
     "deferred_signals",
+    "stopped_summary",
     "install_sigterm",
     "raise_terminated",
     "restore_sigterm",
@@ -154,3 +155,15 @@ def deferred_signals() -> Iterator[None]:
             signal.signal(sig, prev)
         if got:
             signal.raise_signal(got[0])
+
+
+def stopped_summary(name: str, keys: tuple[str, ...], stage: str, partial: dict | None) -> dict:
+    """The summary of a run stopped by a signal: its name, "status": "interrupted", every key
+    of `keys` (null where the stop came before the value existed) and "stopped_in": `stage`.
+
+    The same keys whatever the stage, so a reader never meets a KeyError for an early stop.
+    """
+    out: dict = {"name": name, "status": "interrupted", **dict.fromkeys(keys)}
+    out.update({k: v for k, v in (partial or {}).items() if k in keys})
+    out["stopped_in"] = stage
+    return out

@@ -265,6 +265,25 @@ def test_vanes_that_cannot_fit_name_vane_fit(tmp_path):
     assert exc.value.binding == "vane_fit"
 
 
+def test_a_leak_missed_by_millions_is_blamed_not_the_vanes_it_would_grow(tmp_path):
+    # 1e-3 Pa m^3/s over 3 years from chambers of ~8 x 13 x 4 x 1 cm at <= 100 Pa loses
+    # ~1e6 fills; 6-8 pairs of 1-4 cm wide vanes on a 10 cm face can also overflow their
+    # cells. The elastic step that tests vane_fit gave the leak's slack 1e-6 per unit: 2.6
+    # at 2.6e6, so widening the vanes past their cells (and blaming vane_fit, a factor 1.2)
+    # was cheaper than holding them. The vanes fit; the leak is the reason.
+    path = _write(tmp_path, gases='["He"]', pairs="[6, 8]", teds='["TEC-17-0.6"]')
+    path.write_text(
+        path.read_text().replace(
+            "leak_rate_Pa_m3_per_s = 1.0e-12", "leak_rate_Pa_m3_per_s = 1.0e-3"
+        )
+    )
+    with pytest.raises(DesignInfeasible) as exc:
+        search(load_design(path))
+    assert exc.value.binding == "leak", str(exc.value)
+    assert "vane_fit" not in exc.value.shortfall, str(exc.value)
+    assert exc.value.shortfall["leak"] > 1e5
+
+
 # --- end to end: CLI, written files, the toolkit flying the result -----------------------------
 
 ISSUE_KEYS = [

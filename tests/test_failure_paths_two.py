@@ -4,6 +4,7 @@ failed before its fix."""
 from __future__ import annotations
 
 import dataclasses
+import types
 
 import numpy as np
 import pytest
@@ -709,3 +710,200 @@ def test_an_own_ted_module_of_a_shipped_name_is_tried_once(tmp_path):
     names = [t.name for t in load_design(f).teds]
     assert sorted(names) == sorted(set(names)) and "TEC-7-1.0" in names
     assert next(t for t in load_design(f).teds if t.name == "TEC-7-1.0").seebeck_V_per_K == 3e-3
+
+
+# --- design, simulate and bench stopped at each stage ---------------------------------------
+
+_SMALL_DESIGN = """[design]
+spacecraft = "spacecraft/cubesat_3u.toml"
+torque_required_Nm = 2.1e-8
+power_max_W = 0.05
+dT_max_K = 2.0
+sink_temperature_K = [263.0, 313.0]
+mission_years = 3.0
+leak_rate_Pa_m3_per_s = 1.0e-12
+faces = ["+x", "-x", "+y", "-y"]
+
+[space]
+gases = ["Ar"]
+pressure_Pa = [0.1, 100.0]
+gap_m = [2.0e-4, 5.0e-3]
+vane_length_m = [0.02, 0.15]
+vane_width_m = [0.01, 0.04]
+pairs_per_face = [2, 3]
+ted = ["TEC-17-0.6"]
+
+[objective]
+minimise = ["power_W", "actuator_mass_kg"]
+starts = 2
+front_points = 2
+"""
+
+
+def _stop_on_call(n: int):
+    """A stand-in that raises KeyboardInterrupt on its n-th call (1-based), else fails."""
+    calls = []
+
+    def f(*a, **k):
+        calls.append(1)
+        if len(calls) >= n:
+            raise KeyboardInterrupt
+        return None
+
+    return f
+
+
+@pytest.mark.parametrize("stage", ["build", "search", "diagnosis", "writing"])
+def test_an_interrupted_design_leaves_the_same_keys_at_every_stage(tmp_path, monkeypatch, stage):
+    """A Ctrl-C in `radopt design` left no record at all (the traceback's stage decided what
+    a reader could find); now design.json holds the same keys whichever stage it came in."""
+    import json
+
+    import radopt.cli.design as cli_design
+    import radopt.design.solve as ds
+    from radopt.cli import main
+    from radopt.design.solve import INTERRUPTED_KEYS
+
+    f = tmp_path / "d.toml"
+    f.write_text(_SMALL_DESIGN)
+    if stage == "build":
+        monkeypatch.setattr(ds._GasSolver, "__init__", _stop_on_call(1))
+    elif stage == "search":  # the third IPOPT solve: two done, the first candidate under way
+        real = ds._GasSolver.solve
+        calls = []
+
+        def solve(self, *a, **k):
+            calls.append(1)
+            if len(calls) == 3:
+                raise KeyboardInterrupt
+            return real(self, *a, **k)
+
+        monkeypatch.setattr(ds._GasSolver, "solve", solve)
+    elif stage == "diagnosis":  # no solve succeeds: the elastic diagnosis runs, and is stopped
+        monkeypatch.setattr(ds._GasSolver, "solve", lambda self, *a, **k: None)
+        monkeypatch.setattr(ds._GasSolver, "binding_group", _stop_on_call(1))
+    else:
+        monkeypatch.setattr(cli_design, "write_outputs", _stop_on_call(1))
+    out = tmp_path / "o"
+    assert main(["design", str(f), "--out", str(out), "--json"]) == 130
+    d = json.loads((out / "design.json").read_text())
+    assert set(d) == {"name", "status", *INTERRUPTED_KEYS}
+    assert d["status"] == "interrupted" and d["stopped_in"] == stage and d["name"] == "d"
+    if stage == "build":
+        assert all(d[k] is None for k in INTERRUPTED_KEYS if k != "stopped_in")
+    elif stage == "search":
+        assert d["n_solves"] == 0 and d["candidates_done"] == 0 and d["candidates"] >= 1
+    else:
+        assert d["candidates_done"] == d["candidates"] >= 1
+    assert not (out / ".radopt.lock").exists()
+
+
+@pytest.mark.parametrize("stage", ["build", "simulate", "writing"])
+def test_an_interrupted_simulation_leaves_the_same_keys_at_every_stage(
+    tmp_path, monkeypatch, stage
+):
+    """A Ctrl-C in `radopt simulate` left log.csv and no summary; now summary.json has the
+    same keys at every stage, with the intervals done (those log.csv holds) once there."""
+    import json
+
+    import radopt.dynamics.open_loop as ol
+    from radopt.cli import main
+    from radopt.dynamics.plant import Plant, Trajectory
+
+    if stage == "build":
+        monkeypatch.setattr(ol, "Plant", _stop_on_call(1))
+    elif stage == "simulate":  # the third interval: two done and logged
+        real = Plant.step
+        calls = []
+
+        def step(self, *a, **k):
+            calls.append(1)
+            if len(calls) == 3:
+                raise KeyboardInterrupt
+            return real(self, *a, **k)
+
+        monkeypatch.setattr(Plant, "step", step)
+    else:
+        monkeypatch.setattr(Trajectory, "save_npz", _stop_on_call(1))
+    out = tmp_path / "o"
+    assert main(["simulate", "open_loop_step", "--out", str(out), "--json"]) == 130
+    s = json.loads((out / "summary.json").read_text())
+    assert set(s) == {"name", "status", *ol.INTERRUPTED_KEYS}
+    assert s["status"] == "interrupted" and s["stopped_in"] == stage
+    if stage == "build":
+        assert s["steps"] is None and s["duration_s"] is None
+    elif stage == "simulate":
+        rows = (out / "log.csv").read_text().splitlines()[1:]
+        assert s["steps"] == 2 == len(rows)
+        assert s["duration_s"] == pytest.approx(2 * float(rows[0].split(",")[0]))
+    else:
+        assert s["steps"] is None  # the run was over; the file being written did not exist
+    assert not (out / ".radopt.lock").exists()
+    assert not list(out.glob(".*.tmp"))
+
+
+@pytest.mark.parametrize("stage", ["build", "work", "writing"])
+def test_an_interrupted_bench_prints_no_half_json_and_stops_its_busy_processes(
+    tmp_path, monkeypatch, capsys, stage
+):
+    """`radopt bench mpc` writes its result only as JSON on stdout: stopped at any stage it
+    prints nothing there, exits 130, and leaves none of its CPU-bound processes running."""
+    import radopt.cli.closed_loop as cl
+    import radopt.mpc.bench as bench
+    from radopt.cli import main
+
+    spun: list = []
+    real_spin = bench._spin_processes
+    monkeypatch.setattr(bench, "_spin_processes", lambda n: spun.extend(real_spin(n)) or spun)
+    args = ["bench", "mpc", "--steps", "2", "--json"]
+    if stage == "build":
+        monkeypatch.setattr(bench, "run_closed_loop", _stop_on_call(1))
+    elif stage == "work":  # while the busy processes run
+        monkeypatch.setattr(bench, "machine_load", lambda: {"load_1min": 0.0, "cpus": 2})
+
+        def run(*a, **k):
+            if spun:
+                raise KeyboardInterrupt
+            return types.SimpleNamespace(solve_ms=np.ones(3), summary={"fallbacks": 0})
+
+        monkeypatch.setattr(bench, "run_closed_loop", run)
+        args += ["--busy", "2"]
+    else:
+        monkeypatch.setattr(cl, "bench_mpc", lambda *a, **k: {"horizon_sweep": {}})
+        monkeypatch.setattr(cl, "plot_horizon_sweep", _stop_on_call(1))
+        args += ["--horizons", "2", "--plot", str(tmp_path / "h.png")]
+    assert main(args) == 130
+    assert capsys.readouterr().out == ""
+    if stage == "work":
+        assert len(spun) == 2 and all(p.poll() is not None for p in spun)
+
+
+def test_a_campaign_on_many_workers_shuts_down_quietly(tmp_path):
+    """`--workers 16` finished but printed a 30-line Dask heartbeat traceback as the cluster
+    closed. Eight workers (the cap on two cores: 4 a core) fly eight short runs; stderr has
+    the progress and radopt's own lines, no traceback and no Dask log record."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    f = tmp_path / "c.toml"
+    f.write_text(
+        '[campaign]\nscenario = "hold_srp"\ncontroller = "pd"\nruns = 8\nseed = 3\n'
+        'duration_s = 3.0\n\n[[dispersions]]\nkey = "mismatch.force_gain"\n'
+        'dist = "uniform"\nlow = 0.95\nhigh = 1.05\n'
+    )
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    out = tmp_path / "o"
+    p = subprocess.run(
+        [sys.executable, "-m", "radopt.cli", "campaign", str(f), "--out", str(out)]
+        + ["--workers", "8", "--json"],
+        env=env, capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert json.loads(p.stdout)["runs"] == 8
+    err = p.stderr
+    for needle in ("Traceback", "distributed.", "CommClosedError", "heartbeat"):
+        assert needle not in err, err[-3000:]

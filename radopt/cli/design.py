@@ -5,10 +5,22 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from radopt.cli.output import emit_json, fmt
+from radopt.cli.output import emit_json, fmt, interrupted
 from radopt.design import load_design, search, write_outputs
+from radopt.design.solve import INTERRUPTED_KEYS
+from radopt.jsonio import write_json
 from radopt.outdir import locked_out_dir
 from radopt.problems import resolve_problem
+from radopt.signals import stopped_summary
+
+
+def _stopped(exc: KeyboardInterrupt, name: str, out: Path, partial: dict | None) -> None:
+    """design.json of a search stopped by a signal: INTERRUPTED_KEYS whatever the stage."""
+    partial = dict(partial or {})
+    stage = partial.pop("stopped_in", None) or "build"
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "design.json", stopped_summary(name, INTERRUPTED_KEYS, stage, partial))
+    interrupted(exc, f"what was done in {out / 'design.json'}")
 
 
 def cmd_design(args: argparse.Namespace) -> int:
@@ -18,7 +30,19 @@ def cmd_design(args: argparse.Namespace) -> int:
     with locked_out_dir(out):
         if not args.json:
             print(f"designing {prob.name}: {', '.join(prob.objectives)}; outputs in {out}/")
-        d = write_outputs(search(prob, progress=not args.json), out)
+        try:
+            result = search(prob, progress=not args.json)
+        except KeyboardInterrupt as exc:
+            _stopped(exc, prob.name, out, getattr(exc, "radopt_partial", None))
+            raise
+        try:
+            d = write_outputs(result, out)
+        except KeyboardInterrupt as exc:
+            n = result.n_candidates
+            done = dict(candidates=n, candidates_done=n, n_solves=result.n_solves)
+            done.update(points_found=len(result.all_points), stopped_in="writing")
+            _stopped(exc, prob.name, out, done)
+            raise
     if args.json:
         emit_json(d)
         return 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from radopt.cli.output import emit_json, fmt
+from radopt.cli.output import emit_json, fmt, interrupted
 from radopt.dynamics import open_loop
 from radopt.errors import PlantError
 from radopt.outdir import locked_out_dir
@@ -16,9 +16,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     prob = open_loop.load_open_loop(resolve_problem(args.file, kind="open-loop"))
     out = args.out or f"results/{prob.name}"
     with locked_out_dir(out):
-        summary, _ = open_loop.run_open_loop(
-            prob, out, progress=not args.json and sys.stderr.isatty()
-        )
+        try:
+            summary, _ = open_loop.run_open_loop(
+                prob, out, progress=not args.json and sys.stderr.isatty()
+            )
+        except KeyboardInterrupt as exc:
+            interrupted(exc, f"summary in {out}/summary.json, the intervals done in log.csv")
+            raise
     summary["out_dir"] = str(out)
     failed = summary.get("status") == "plant_failed"
     if args.json:

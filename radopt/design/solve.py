@@ -267,7 +267,12 @@ class _GasSolver:
         z = z0
         for k, name in enumerate(groups):
             ub = np.concatenate([bounds[1], np.zeros(k), np.full(ns - k, 1e20)])
-            cost = np.full(ns, 1e-6)
+            # The later groups' slacks only keep the problem bounded: each costs at most
+            # 1e-6 in all, whatever its size (a leak missed by 2.6e6 at cost 1e-6 per unit
+            # outweighed the group under test and made it yield, which was then blamed).
+            g0 = np.asarray(self.model.metrics_fn(z, par)[-1].full()).ravel()
+            start = self.model.violations(g0)
+            cost = np.array([1e-6 / max(1.0, start.get(n, 0.0)) for n in groups])
             cost[k] = 1.0
             res = self.elastic(
                 x0=np.concatenate([z, np.ones(ns)]),
@@ -445,12 +450,33 @@ def choose(front: list[Design], objectives: tuple[str, ...], how: str) -> int:
     return int(np.argmin(np.hypot(u[:, 0], u[:, 1])))
 
 
+INTERRUPTED_KEYS = ("candidates", "candidates_done", "n_solves", "points_found", "stopped_in")
+"""What a design search stopped by a signal had done (``radopt_partial`` on the interruption;
+null where the stop came first); stopped_in is "build" (the candidates and their NLPs),
+"search" or "diagnosis" (the elastic solves that name the binding constraint)."""
+
+
 def search(problem: DesignProblem, *, progress: bool = False) -> SearchResult:
-    """Run the design search; raise DesignInfeasible (naming the binding group) if nothing fits."""
+    """Run the design search; raise DesignInfeasible (naming the binding group) if nothing fits.
+
+    Stopped by a signal, the KeyboardInterrupt goes on with ``radopt_partial`` holding
+    INTERRUPTED_KEYS (what was done, and where it stopped).
+    """
+    state: dict = {"stopped_in": "build"}
+    try:
+        return _search(problem, progress, state)
+    except KeyboardInterrupt as exc:
+        exc.radopt_partial = {**dict.fromkeys(INTERRUPTED_KEYS), **state}  # type: ignore[attr-defined]
+        raise
+
+
+def _search(problem: DesignProblem, progress: bool, state: dict) -> SearchResult:
     t0 = time.perf_counter()
     cands, skipped = candidates(problem)
     bounds = _bounds(problem)
     solvers = {g.symbol + "/" + g.preset: _GasSolver(problem, g) for g in problem.gases}
+    state.update(stopped_in="search", candidates=len(cands), candidates_done=0, n_solves=0)
+    state["points_found"] = 0
     starts = start_points(bounds, problem.starts)
     objectives = problem.objectives
     k = len(objectives)
@@ -507,12 +533,18 @@ def search(problem: DesignProblem, *, progress: bool = False) -> SearchResult:
                         if z is not None:
                             points.append(make_design(sv.model, cand, par, z))
                             z_prev = z
+            state.update(
+                candidates_done=state["candidates_done"] + 1,
+                n_solves=n_solves,
+                points_found=len(points),
+            )
             if bar is not None:
                 bar.update(1)
     finally:
         if bar is not None:
             bar.close()
     if not points:
+        state["stopped_in"] = "diagnosis"
         raise _infeasible(problem, cands, skipped, solvers, bounds)
     front = thin_front(pareto_filter(points, objectives), objectives, problem.max_designs)
     return SearchResult(
@@ -571,6 +603,7 @@ def _infeasible(problem, cands, skipped, solvers, bounds) -> DesignInfeasible:
 __all__ = [
     "DIAGNOSIS_ORDER",
     "FEAS_TOL",
+    "INTERRUPTED_KEYS",
     "PARETO_RTOL",
     "Candidate",
     "Design",

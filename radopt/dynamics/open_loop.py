@@ -31,6 +31,7 @@ from radopt.scenario import (
     resolve_spacecraft,
 )
 from radopt.settings import Settings, setting
+from radopt.signals import stopped_summary
 
 TORQUE_MAX_NM = 1.0
 """Largest |command| of the ideal actuator (a body torque), N m: far beyond any radiometric
@@ -261,12 +262,39 @@ def load_open_loop(path: str | Path) -> OpenLoopProblem:
     )
 
 
+INTERRUPTED_KEYS = ("steps", "duration_s", "stopped_in")
+"""Keys an interrupted simulation's summary.json always has (null where the stop came first);
+stopped_in is "build" (the plant's CasADi functions), "simulate" or "writing"."""
+
+
 def run_open_loop(
     prob: OpenLoopProblem, out_dir: str | Path | None = None, progress: bool = False
 ) -> tuple[dict, Trajectory]:
-    """Simulate; write trajectories (npz, CSV), plots and summary.json to out_dir if given."""
+    """Simulate; write trajectories (npz, CSV), plots and summary.json to out_dir if given.
+
+    Stopped by a signal (KeyboardInterrupt, or Terminated from the CLI), summary.json says
+    where (INTERRUPTED_KEYS) and the interruption goes on; log.csv keeps the intervals done.
+    """
+    stage = {"stopped_in": "build"}
+    try:
+        return _run_open_loop(prob, out_dir, progress, stage)
+    except KeyboardInterrupt as exc:
+        if out_dir is not None:
+            partial = dict(getattr(exc, "radopt_partial", None) or {})
+            if partial.get("steps") is not None:
+                partial["duration_s"] = partial["steps"] * prob.dt_s
+            summary = stopped_summary(prob.name, INTERRUPTED_KEYS, stage["stopped_in"], partial)
+            Path(out_dir).mkdir(parents=True, exist_ok=True)
+            write_json(Path(out_dir) / "summary.json", summary)
+        raise
+
+
+def _run_open_loop(
+    prob: OpenLoopProblem, out_dir: str | Path | None, progress: bool, stage: dict
+) -> tuple[dict, Trajectory]:
     out = Path(out_dir) if out_dir is not None else None
     plant = Plant(prob.model, prob.plant_params, dt_s=prob.dt_s, quadratures=True)
+    stage["stopped_in"] = "simulate"
     t0 = time.perf_counter()
     error = None
     try:
@@ -307,6 +335,7 @@ def run_open_loop(
                 "knudsen_range": [float(y["knudsen"].min()), float(y["knudsen"].max())],
             }
         )
+    stage["stopped_in"] = "writing"
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         traj.save_npz(out / "trajectory.npz")

@@ -220,6 +220,7 @@ class Plant:
 
             it = tqdm(it, desc="plant", leave=False)
         done = k
+        j = 0
         try:
             for j in it:
                 params = params_at(j * self.dt_s) if params_at is not None else None
@@ -239,6 +240,9 @@ class Plant:
                         + [f"{v:.9g}" for v in U[j]]
                     )
                     fh.flush()
+        except KeyboardInterrupt as exc:  # the intervals before j are done (and logged)
+            exc.radopt_partial = {"steps": j}  # type: ignore[attr-defined]
+            raise
         finally:
             if fh is not None:
                 fh.close()
