@@ -103,6 +103,23 @@ def status_from_daqp(flag: int) -> SolveStatus:
     return SolveStatus.FAILED  # -2 cycling, -3 unbounded, -5 nonconvex, -6 overdetermined
 
 
+def status_from_fatrop(stats: dict) -> tuple[SolveStatus, str]:
+    """Fatrop's outcome from CasADi's stats: (status, text for summary.json's solver_status).
+
+    CasADi reports Fatrop's integer return flag and its unified word (SOLVER_RET_SUCCESS,
+    _LIMITED for the iteration limit, _INFEASIBLE, _NAN, _EXCEPTION, _UNKNOWN)."""
+    word = str(stats.get("unified_return_status", "SOLVER_RET_UNKNOWN"))
+    flag = stats.get("return_status")
+    text = f"Fatrop {word.removeprefix('SOLVER_RET_').lower()} (return flag {flag})"
+    if stats.get("success") and word == "SOLVER_RET_SUCCESS":
+        return SolveStatus.OPTIMAL, text
+    if word == "SOLVER_RET_LIMITED":
+        return SolveStatus.NOT_CONVERGED, text
+    if word == "SOLVER_RET_INFEASIBLE":
+        return SolveStatus.INFEASIBLE, text
+    return SolveStatus.FAILED, text
+
+
 def status_from_ipopt(return_status: str) -> SolveStatus:
     """IPOPT's `return_status` (CasADi stats) such as "Solve_Succeeded"."""
     s = str(return_status)

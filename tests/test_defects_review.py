@@ -452,6 +452,7 @@ def test_ocp_result_has_typed_fields(tmp_path):
         "notes",
         "derivatives",  # issue 13: compiled / interpreted / casadi, and the compile time
         "compile_time_s",
+        "nlp",  # issue 24: which NLP solver ran, ipopt or fatrop ([solver] nlp)
     ]
     assert d["status"] == "solved"
     assert list(d["resim"]) == [

@@ -119,6 +119,13 @@ def _add_ocp(sub: argparse._SubParsersAction) -> None:
         help="CasADi's own NLP derivatives instead of the compiled structured ones (the "
         "reference route; same optimum, slower; [solver] compiled = false)",
     )
+    s.add_argument(
+        "--nlp",
+        choices=("ipopt", "fatrop"),
+        default=None,
+        help="NLP solver (overrides [solver] nlp): ipopt, or fatrop on the same NLP ordered "
+        "stage by stage",
+    )
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=command("solve", "cmd_solve"))
 

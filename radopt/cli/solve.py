@@ -71,12 +71,22 @@ def cmd_solve(args: argparse.Namespace) -> int:
             raise InputError(f"--time-limit: {str(exc).split(': ', 1)[1]}") from None
     if args.uncompiled:  # CasADi's own derivatives: the reference route ([solver] compiled)
         prob = prob.with_(compiled=False)
+    if args.nlp is not None:
+        try:
+            prob = prob.with_(nlp=args.nlp)
+        except InputError as exc:  # e.g. an IPOPT-only [solver] key in the file
+            raise InputError(f"--nlp {args.nlp}: {exc}") from None
     out = Path(args.out or f"results/{prob.name}")
     with locked_out_dir(out):
         if not args.json:
             print(
                 f"solving {prob.name} ({prob.objective}, {prob.grid.intervals} intervals, "
-                f"{prob.model.actuator} actuator); IPOPT log: {out / 'ipopt.log'}",
+                f"{prob.model.actuator} actuator); "
+                + (
+                    "Fatrop (no log file)"
+                    if prob.solver.nlp == "fatrop"
+                    else f"IPOPT log: {out / 'ipopt.log'}"
+                ),
                 flush=True,
             )
             note = _solve_precheck_note(prob)

@@ -140,6 +140,12 @@ class SolverSettings(Settings):
         "the detail of <out>/ipopt.log",
     )
     file_print_level: int = setting(5, "detail of <out>/ipopt.log", "", lo=0, hi=12)
+    nlp: str = setting(
+        "ipopt",
+        "NLP solver: ipopt, or fatrop (CasADi's structure-exploiting interior point, on the "
+        "same NLP ordered stage by stage; `radopt solve --nlp`)",
+        options=("ipopt", "fatrop"),
+    )
     compiled: bool = setting(
         True,
         "radopt's own key: the NLP's Jacobian and Hessian by compiled, structure-exploiting "
@@ -166,6 +172,17 @@ class SolverSettings(Settings):
             if name in declared:
                 raise InputError(
                     f"solver.{name}: a declared [solver] key, give it as SolverSettings.{name}"
+                )
+        if self.nlp == "fatrop":  # IPOPT's own options would do nothing: say so
+            if self.ipopt:
+                raise InputError(
+                    f"solver.{self.ipopt[0][0]}: an IPOPT option, but solver.nlp = 'fatrop' "
+                    "(remove it, or set nlp = 'ipopt')"
+                )
+            if self.max_wall_time_s is not None:
+                raise InputError(
+                    "solver.max_wall_time_s: a wall-clock limit is IPOPT's (max_wall_time); "
+                    "Fatrop has none (set nlp = 'ipopt', or cap its iterations: max_iter)"
                 )
 
     @property
@@ -430,7 +447,7 @@ def load_ocp(path: str | Path) -> OcpProblem:
     return built_in_file(fname, OcpProblem, **values)
 
 
-_RADOPT_SOLVER_KEYS = ("max_wall_time_s", "compiled")
+_RADOPT_SOLVER_KEYS = ("max_wall_time_s", "compiled", "nlp")
 """[solver] keys that are radopt's own, not IPOPT options."""
 
 
@@ -525,7 +542,8 @@ def check_ipopt_options(r, opts: dict) -> None:
                 hint = f"; did you mean {near[0]!r}?" if near else ""
                 raise r.fail(
                     key,
-                    f"not an IPOPT option{hint} (radopt's own keys: max_wall_time_s, compiled)",
+                    f"not an IPOPT option{hint} (radopt's own keys: "
+                    f"{', '.join(_RADOPT_SOLVER_KEYS)})",
                 ) from None
             if "type mismatch" in text:
                 raise r.fail(key, f"wrong type for this IPOPT option: {val!r}") from None

@@ -43,11 +43,30 @@ class SolveProgress:
         )
 
 
-def attach_progress(tr, stage: str, report: Callable[[SolveProgress], None]) -> None:
+def constraint_violation(opti, bounds: dict | None = None) -> float:
+    """Largest constraint violation of the Opti's current iterate (opti.debug), in the scaled
+    NLP's units (its rows are O(1)); bounds caches lbg/ubg between calls."""
+    dbg = opti.debug
+    bounds = {} if bounds is None else bounds
+    if not bounds:
+        bounds["lb"] = np.asarray(dbg.value(opti.lbg), dtype=float).ravel()
+        bounds["ub"] = np.asarray(dbg.value(opti.ubg), dtype=float).ravel()
+    g = np.asarray(dbg.value(opti.g), dtype=float).ravel()
+    with np.errstate(invalid="ignore"):
+        below = np.where(np.isfinite(bounds["lb"]), bounds["lb"] - g, 0.0)
+        above = np.where(np.isfinite(bounds["ub"]), g - bounds["ub"], 0.0)
+    return float(max(0.0, np.max(below, initial=0.0), np.max(above, initial=0.0)))
+
+
+def attach_progress(
+    tr, stage: str, report: Callable[[SolveProgress], None]
+) -> Callable[[int], None]:
     """Call report(SolveProgress) at every IPOPT iteration of tr.opti (a Transcription).
 
     An exception from report other than an interruption is swallowed (a closed stream must not
     fail the solve); KeyboardInterrupt stops IPOPT, which the solve's InterruptGuard delivers.
+    Returns the callback (iteration number -> None): a solver that calls no iteration callback
+    (Fatrop) reports its last point through it once the solve returns.
     """
     opti = tr.opti
     t0 = time.perf_counter()
@@ -56,14 +75,7 @@ def attach_progress(tr, stage: str, report: Callable[[SolveProgress], None]) -> 
     def callback(i: int) -> None:
         dbg = opti.debug
         try:
-            if not bounds:
-                bounds["lb"] = np.asarray(dbg.value(opti.lbg), dtype=float).ravel()
-                bounds["ub"] = np.asarray(dbg.value(opti.ubg), dtype=float).ravel()
-            g = np.asarray(dbg.value(opti.g), dtype=float).ravel()
-            with np.errstate(invalid="ignore"):
-                below = np.where(np.isfinite(bounds["lb"]), bounds["lb"] - g, 0.0)
-                above = np.where(np.isfinite(bounds["ub"]), g - bounds["ub"], 0.0)
-            viol = float(max(0.0, np.max(below, initial=0.0), np.max(above, initial=0.0)))
+            viol = constraint_violation(opti, bounds)
             info = SolveProgress(
                 stage,
                 int(i),
@@ -77,6 +89,7 @@ def attach_progress(tr, stage: str, report: Callable[[SolveProgress], None]) -> 
             return
 
     opti.callback(callback)
+    return callback
 
 
 class ProgressLine:

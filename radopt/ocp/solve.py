@@ -22,7 +22,8 @@ from radopt.ocp.feasibility import (
     time_lower_bound,
 )
 from radopt.ocp.problem import OcpProblem
-from radopt.ocp.progress import SolveProgress, attach_progress
+from radopt.ocp.progress import SolveProgress, attach_progress, constraint_violation
+from radopt.ocp.stagewise import build_stagewise
 from radopt.ocp.structured import (
     IntervalDerivatives,
     interval_derivatives,
@@ -39,7 +40,7 @@ from radopt.ocp.transcription import (
 from radopt.provenance import provenance
 from radopt.scenario import file_limits_report
 from radopt.signals import InterruptGuard
-from radopt.status import SolveStatus, status_from_ipopt
+from radopt.status import SolveStatus, status_from_fatrop, status_from_ipopt
 
 ARCSEC_PER_RAD = 180 / np.pi * 3600
 
@@ -157,6 +158,7 @@ class OcpResult:
     notes: tuple[str, ...] = ()  # e.g. the pre-check's tight-time-budget note
     derivatives: str = "casadi"  # "compiled", "interpreted" (structured, no compiler), "casadi"
     compile_time_s: float = 0.0  # code generation (+ C compiler unless cached) time, s
+    nlp: str = "ipopt"  # the NLP solver that ran: "ipopt" or "fatrop" ([solver] nlp)
 
     @property
     def outcome(self) -> str:
@@ -183,7 +185,28 @@ class OcpResult:
         d["notes"] = list(self.notes)
         d["derivatives"] = self.derivatives  # issue 13: which derivative route ran
         d["compile_time_s"] = self.compile_time_s
+        d["nlp"] = self.nlp
         return d
+
+
+FATROP_DEFAULTS: dict[str, Any] = {
+    # 1e-7, not IPOPT's 1e-8: Fatrop has no acceptable level, and near the optimum of the
+    # thermal slews its dual infeasibility creeps (slew_90deg, 6 intervals: 1e-8 stopped on
+    # flag 1 after 125 iterations, 1e-7 converged in 97 to 7e-7 of IPOPT's final time)
+    "tol": 1e-7,
+    "print_level": 0,  # never the terminal (it would corrupt --json); Fatrop writes no log file
+}
+
+
+FATROP_FEASIBLE_TOL = 1e-8
+"""Largest scaled constraint violation at which a Fatrop stop on flag 1 counts as inaccurate
+(usable) rather than failed; IPOPT's own constr_viol_tol is 1e-4 (its rows are O(1) here)."""
+
+
+def _fatrop_options(p: OcpProblem) -> dict:
+    """Fatrop's options (as "fatrop.<name>"): the defaults and [solver] max_iter."""
+    opts = {**FATROP_DEFAULTS, "max_iter": p.solver.max_iter}
+    return {f"fatrop.{k}": v for k, v in opts.items()}
 
 
 def _ipopt_options(p: OcpProblem, log_file: Path | None) -> dict:
@@ -207,15 +230,18 @@ def _run(
 ):
     opts: dict[str, Any] = {"print_time": False, "error_on_fail": False}
     structured = False
-    if derivs is not None:  # the structured (compiled) Jacobian and Hessian of the same NLP
-        try:
-            opts.update(nlp_derivative_functions(p, tr, derivs))
-            structured = True
-        except ValueError:  # an NLP whose structure they do not cover: CasADi's own (reported)
-            pass
-    tr.opti.solver("ipopt", opts, _ipopt_options(p, log_file))
-    if progress is not None:
-        attach_progress(tr, stage, progress)
+    if p.solver.nlp == "fatrop":  # the stage-wise NLP (build_stagewise), SX-expanded
+        opts.update({"structure_detection": "auto", "expand": True, **_fatrop_options(p)})
+        tr.opti.solver("fatrop", opts)
+    else:
+        if derivs is not None:  # the structured (compiled) Jacobian and Hessian of the same NLP
+            try:
+                opts.update(nlp_derivative_functions(p, tr, derivs))
+                structured = True
+            except ValueError:  # an NLP whose structure they do not cover: CasADi's own
+                pass
+        tr.opti.solver("ipopt", opts, _ipopt_options(p, log_file))
+    last_point = attach_progress(tr, stage, progress) if progress is not None else None
     t0 = time.perf_counter()
     error: Exception | None = None
     guard = InterruptGuard()  # IPOPT swallows Ctrl-C / SIGTERM: note them, raise them after
@@ -231,6 +257,8 @@ def _run(
         last = str(error).strip().splitlines()[-1] if str(error).strip() else "no detail"
         stats = {"return_status": "Not_Started", "success": False, "error": last.strip()}
     guard.reraise({"iterations": int(stats.get("iter_count", 0)), "solve_time_s": wall})
+    if last_point is not None and p.solver.nlp == "fatrop":  # no callbacks: one report at the end
+        last_point(int(stats.get("iter_count", 0)))
     return sol, wall, stats, structured
 
 
@@ -320,8 +348,21 @@ def _start(
         p, tr, log_file, stage=stage, progress=progress, derivs=derivs
     )
     status_txt = str(stats.get("return_status", ""))
-    status = status_from_ipopt(status_txt)
-    if status.usable and (sol is None or not stats.get("success", False)):
+    kept_by_radopt = False  # a Fatrop stop graded inaccurate here (CasADi did not accept it)
+    if p.solver.nlp == "fatrop" and status_txt != "Not_Started":
+        status, status_txt = status_from_fatrop(stats)
+        if status is SolveStatus.FAILED and stats.get("return_status") == 1:
+            # Fatrop has no acceptable level: on the quiescent phase of the thermal slews it
+            # stops (flag 1) at a feasible point whose final time is within 4e-7 of IPOPT's
+            # (slew_90deg, 6 intervals), its dual infeasibility no longer falling. A point
+            # feasible to FATROP_FEASIBLE_TOL is graded inaccurate (usable, re-simulated).
+            viol = constraint_violation(tr.opti)
+            if viol <= FATROP_FEASIBLE_TOL:
+                status, kept_by_radopt = SolveStatus.INACCURATE, True
+                status_txt += f"; feasible to {viol:.1e}: kept as an inaccurate solution"
+    else:
+        status = status_from_ipopt(status_txt)
+    if status.usable and not kept_by_radopt and (sol is None or not stats.get("success", False)):
         status = SolveStatus.FAILED  # CasADi did not accept the point
     nan = float("nan")
     if status_txt == "Not_Started":
@@ -354,17 +395,18 @@ def _two_phase(p, T_guess, eig, t_min, guess, log_file, what, stage, progress, d
     then with every pair quiescent (dT = 0) from that point. Asked for directly, the quiescent
     spinup_4rpm wandered (T up to 1700 s, infeasibility 1e7 after 60 iterations); in two phases
     it takes 66 + 20 iterations. Phase 1's IPOPT log is <log stem>_phase1<suffix>."""
+    make = build_stagewise if p.solver.nlp == "fatrop" else build
     if p.model.actuator != "thermal":
-        tr = build(p, T_guess, eigenaxis=eig, t_min_s=t_min, guess=guess)
+        tr = make(p, T_guess, eigenaxis=eig, t_min_s=t_min, guess=guess)
         return _start(p, tr, log_file, what, stage, progress, derivs)
     lf1 = (
         None if log_file is None else log_file.with_name(f"{log_file.stem}_phase1{log_file.suffix}")
     )
-    tr = build(p, T_guess, eigenaxis=eig, t_min_s=t_min, guess=guess, quiescent=False)
+    tr = make(p, T_guess, eigenaxis=eig, t_min_s=t_min, guess=guess, quiescent=False)
     first = _start(p, tr, lf1, what, f"{stage}, phase 1 (net torque)", progress, derivs)
     if not first.ok:
         return first
-    tr = build(p, first.T, eigenaxis=eig, t_min_s=t_min, guess=(first.X, first.U))
+    tr = make(p, first.T, eigenaxis=eig, t_min_s=t_min, guess=(first.X, first.U))
     second = _start(p, tr, log_file, what, f"{stage}, phase 2 (quiescent)", progress, derivs)
     return replace(
         second,
@@ -423,7 +465,11 @@ def solve_ocp(
     t_min = None if bound is None else bound.lower_s
     free_slew = p.maneuver == "slew" and not eig
     axes = perpendicular_axes(p) if free_slew else ()
-    derivs, deriv_note = _derivatives(p, p.solver.compiled if compiled is None else compiled)
+    fatrop = p.solver.nlp == "fatrop"
+    if fatrop:  # the structured derivative functions are IPOPT's route (SX expanded here)
+        derivs, deriv_note = None, ""
+    else:
+        derivs, deriv_note = _derivatives(p, p.solver.compiled if compiled is None else compiled)
     starts: list[Start] = []
     for k, axis in enumerate(axes or (None,)):
         # a free slew starts off the eigenaxis (its symmetric guess can be a stationary point);
@@ -490,8 +536,9 @@ def solve_ocp(
         solver_status=status_txt,
         starts=tuple({**st.to_dict(), "kept": st is best} for st in starts) if axes else (),
         notes=tuple(n for n in (note, deriv_note, fell_back) if n),
-        derivatives=word,
+        derivatives="expanded" if fatrop else word,
         compile_time_s=0.0 if derivs is None else derivs.compile_time_s,
+        nlp=p.solver.nlp,
     )
 
 

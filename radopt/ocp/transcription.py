@@ -356,7 +356,6 @@ def build(
     else:
         tz = None
         T = ca.MX(p.final_time_s)
-    pv = ca.DM(p.params.to_vector())
     lim = p.limits
     mg = 1.0 - lim.margin
     slacks: dict = {}
@@ -408,36 +407,12 @@ def build(
         opti.subject_to(ca.vec(kn_hi) <= mg * (1 + s_kn))
         opti.subject_to(ca.vec(kn_lo) >= (2 - mg) * (1 - s_kn))
     # terminal conditions
-    xN = X[:, N]
-    if p.maneuver == "slew":
-        qt = p.q_target
-        qc = ca.DM([qt[0], -qt[1], -qt[2], -qt[3]])
-        qe = quat_multiply(qc, m.layout.quaternion(xN))
-        opti.subject_to(qe[1:4] == 0)
-        opti.subject_to(qe[0] >= 0.5)  # the short way: no unwinding
-    w_scale = sc.x_sc[m.layout.w][0]
-    opti.subject_to((m.layout.rate_radps(xN) - ca.DM(p.w_target_radps)) / w_scale == 0)
-    if thermal:
-        # the actuator ends quiescent: every pair's dT = 0 (not only the net torque, which a
-        # null-space mix of dT != 0 gives at one instant and loses as the pairs relax). The two
-        # vanes of a pair are identical, so with the currents off T_a = T_b stays T_a = T_b
-        # (the swap a <-> b is a symmetry at I = 0): no torque ever after (docs/ocp.md).
-        if quiescent:
-            opti.subject_to(m.layout.dT_K(xN) / lim.dT_max_K == 0)
-        else:  # only the net torque at the final instant (the warm-up phase, see solve_ocp)
-            y = m.outputs(xN, ca.DM.zeros(m.nu), pv)
-            tau_scale = axis_authority_Nm(p, np.array([0.0, 0.0, 1.0]))
-            opti.subject_to(y[m.output_names.index("torque_Nm")] / tau_scale == 0)
+    for row in terminal_rows(p, X[:, N], sc, quiescent):
+        opti.subject_to(row)
     if eigenaxis and p.maneuver == "slew":
-        e = p.rotation_axis_body
-        e1 = np.cross(e, [1.0, 0, 0] if abs(e[0]) < 0.9 else [0, 1.0, 0])
-        e1 /= np.linalg.norm(e1)
-        e2 = np.cross(e, e1)
-        q0c = ca.DM([p.q0[0], -p.q0[1], -p.q0[2], -p.q0[3]])
         for k in range(1, N):
-            qr = quat_multiply(q0c, m.layout.quaternion(X[:, k]))
-            opti.subject_to(ca.dot(ca.DM(e1), qr[1:4]) == 0)
-            opti.subject_to(ca.dot(ca.DM(e2), qr[1:4]) == 0)
+            for row in eigenaxis_rows(p, X[:, k]):
+                opti.subject_to(row == 0)
     # objective
     reg = EPS_U * ca.sumsqr(V) / N
     if elastic:
@@ -459,3 +434,45 @@ def build(
         J = s_pk + reg
     opti.minimize(J)
     return Transcription(opti, Z, V, tz, T, X, U, sc, slacks, map_in, tuple(map_out))
+
+
+def terminal_rows(p: OcpProblem, xN, sc: Scaling, quiescent: bool = True) -> list:
+    """The terminal conditions on the final state xN (physical units), as Opti constraints:
+    the slew's target attitude the short way, the target rate (scaled by the rate's scale)
+    and, for the thermal actuator, every pair quiescent (with quiescent False: only the net
+    torque zero at the last instant).
+    """
+    m, lim = p.model, p.limits
+    sc_w = sc.x_sc[m.layout.w][0]
+    rows = []
+    if p.maneuver == "slew":
+        qt = p.q_target
+        qc = ca.DM([qt[0], -qt[1], -qt[2], -qt[3]])
+        qe = quat_multiply(qc, m.layout.quaternion(xN))
+        rows.append(qe[1:4] == 0)
+        rows.append(qe[0] >= 0.5)  # the short way: no unwinding
+    rows.append((m.layout.rate_radps(xN) - ca.DM(p.w_target_radps)) / sc_w == 0)
+    if m.actuator == "thermal":
+        # the actuator ends quiescent: every pair's dT = 0 (not only the net torque, which a
+        # null-space mix of dT != 0 gives at one instant and loses as the pairs relax). The two
+        # vanes of a pair are identical, so with the currents off T_a = T_b stays T_a = T_b
+        # (the swap a <-> b is a symmetry at I = 0): no torque ever after (docs/ocp.md).
+        if quiescent:
+            rows.append(m.layout.dT_K(xN) / lim.dT_max_K == 0)
+        else:  # only the net torque at the final instant (the warm-up phase, see solve_ocp)
+            pv = ca.DM(p.params.to_vector())
+            y = m.outputs(xN, ca.DM.zeros(m.nu), pv)
+            tau_scale = axis_authority_Nm(p, np.array([0.0, 0.0, 1.0]))
+            rows.append(y[m.output_names.index("torque_Nm")] / tau_scale == 0)
+    return rows
+
+
+def eigenaxis_rows(p: OcpProblem, xk) -> list:
+    """The two components of vec(q0* (x) q_k) normal to the slew's eigenaxis (zero on it)."""
+    e = p.rotation_axis_body
+    e1 = np.cross(e, [1.0, 0, 0] if abs(e[0]) < 0.9 else [0, 1.0, 0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(e, e1)
+    q0c = ca.DM([p.q0[0], -p.q0[1], -p.q0[2], -p.q0[3]])
+    qr = quat_multiply(q0c, p.model.layout.quaternion(xk))
+    return [ca.dot(ca.DM(e1), qr[1:4]), ca.dot(ca.DM(e2), qr[1:4])]
