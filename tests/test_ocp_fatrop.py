@@ -101,7 +101,7 @@ def _energy_and_peak(res) -> tuple[float, float]:
 @pytest.mark.slow
 @pytest.mark.parametrize("objective", ["min_energy"])
 def test_fatrop_and_ipopt_agree_on_the_fixed_time_objectives(objective):
-    p = _thermal().with_(objective=objective, final_time_s=400.0)
+    p = _thermal(4).with_(objective=objective, final_time_s=400.0)
     ip = solve_ocp(p, diagnose=False)
     fa = solve_ocp(p.with_(nlp="fatrop"), diagnose=False)
     assert ip.outcome == fa.outcome == "solved", (ip.solver_status, fa.solver_status)
