@@ -156,7 +156,7 @@ def test_cli_bench_and_compare(capsys, tmp_path, monkeypatch):
     # One run exercises every flag (the set-up of the IPOPT controller alone takes ~25 s)
     png = tmp_path / "sweep.png"
     before = _spinners()  # another job on the machine may run such a loop: not ours
-    flags = "--steps 3 --ipopt-steps 3 --busy 1 --horizons 3,6 --sweep-steps 3"
+    flags = "--steps 3 --ipopt-steps 3 --busy 1 --horizons 3,6 --sweep-steps 3 --loop-steps 4"
     rc = main(
         ["bench", "mpc", *flags.split(), "--dense-max-horizon", "3", "--plot", str(png)]
         + ["--json"]
@@ -187,6 +187,11 @@ def test_cli_bench_and_compare(capsys, tmp_path, monkeypatch):
     )
     assert _spinners() - before == set()  # the bench's own spinners are gone
     assert d["full_nmpc_steps"] == 2 and d["ipopt_steps"] == 2
+    # --loop-steps: the in-loop run (4 flown, the first left out) and its ratio to the tight one
+    assert d["full_nmpc_in_loop_steps"] == 3 and np.isfinite(d["full_nmpc_in_loop_median_ms"])
+    assert d["full_nmpc_in_loop_over_tight"] == pytest.approx(
+        d["full_nmpc_in_loop_median_ms"] / d["full_nmpc_median_ms"], rel=1e-12
+    )
     assert d["ipopt_median_ms"] > d["full_nmpc_median_ms"]
     assert d["ipopt_over_full_nmpc"] == pytest.approx(
         d["ipopt_median_ms"] / d["full_nmpc_median_ms"], rel=1e-12

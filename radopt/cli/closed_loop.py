@@ -205,6 +205,7 @@ def cmd_bench_mpc(args: argparse.Namespace) -> int:
         dense_max_horizon=args.dense_max_horizon,
         with_peers=args.peers,
         busy=args.busy,
+        loop_steps=args.loop_steps,
     )
     if horizons and args.plot:
         plot_horizon_sweep(d["horizon_sweep"], args.plot)
@@ -213,6 +214,11 @@ def cmd_bench_mpc(args: argparse.Namespace) -> int:
         return 0
     print(f"median controller step on {sc.name} (first step excluded):")
     print(f"  full NMPC (RTI):         {d['full_nmpc_median_ms']:.3g} ms")
+    print(
+        f"    in the whole loop:     {d['full_nmpc_in_loop_median_ms']:.3g} ms over "
+        f"{d['full_nmpc_in_loop_steps']} steps ({d['full_nmpc_in_loop_over_tight']:.2f}x; "
+        "what `radopt mpc` reports; target <= 1.5x)"
+    )
     print(
         f"  full-dense (same NLP):   {d['full_dense_median_ms']:.3g} ms "
         f"({d['full_dense_over_full_nmpc']:.1f}x the full NMPC)"

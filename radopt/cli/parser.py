@@ -201,6 +201,13 @@ def _add_mpc(sub: argparse._SubParsersAction) -> None:
         metavar="K",
         help="also time the full NMPC with K CPU-bound processes running (e.g. 2)",
     )
+    bm.add_argument(
+        "--loop-steps",
+        type=int_arg(2, BENCH_STEPS_MAX),
+        default=None,
+        help="steps of the in-loop run (full_nmpc_in_loop_median_ms; default: the whole "
+        "scenario, as `radopt mpc` flies it)",
+    )
     bm.add_argument("--plot", default=None, help="PNG of step time against the horizon")
     bm.add_argument("--json", action="store_true")
     bm.set_defaults(func=command("closed_loop", "cmd_bench_mpc"))

@@ -281,10 +281,15 @@ def bench_mpc(
     dense_max_horizon: int = DENSE_MAX_HORIZON,
     with_peers: bool = False,
     busy: int = 0,
+    loop_steps: int | None = None,
 ) -> dict:
     """Median step times (ms) of the full NMPC, its dense route, IPOPT on the same NLP, torque
     MPC + allocator; with sweep, the horizon sweep; with with_peers, the peers; with busy > 0,
     the full NMPC's step with that many CPU-bound processes running (busy_machine).
+
+    full_nmpc_median_ms is the short tight run's; full_nmpc_in_loop_median_ms the median over
+    the whole scenario flown as `radopt mpc` flies it (the number its summary reports; its
+    first loop_steps steps when given).
 
     Each controller flies the first `steps` seconds of the scenario closed loop (IPOPT fewer,
     it is slow); the first step (set-up, JIT) is left out of the medians.
@@ -310,6 +315,16 @@ def bench_mpc(
         # set-up: the run's wall time less its steps (plant and logging included: an upper bound)
         setup[key] = max(wall - float(np.nansum(r.solve_ms)) / 1e3, 0.0)
     out["setup_s"] = setup
+    # the same controller as `radopt mpc` flies it: the whole scenario, its estimator, plant
+    # and logging between the steps (the figure a user reads in summary.json solve_time_ms)
+    whole = run_closed_loop(
+        sc if loop_steps is None else _short(sc, loop_steps), "full", progress=progress
+    )
+    out["full_nmpc_in_loop_median_ms"] = _median_ms(whole)
+    out["full_nmpc_in_loop_steps"] = int(len(whole.solve_ms) - 1)
+    out["full_nmpc_in_loop_over_tight"] = (
+        out["full_nmpc_in_loop_median_ms"] / out["full_nmpc_median_ms"]
+    )
     out["ipopt_over_full_nmpc"] = out["ipopt_median_ms"] / out["full_nmpc_median_ms"]
     out["full_nmpc_over_torque_mpc"] = out["full_nmpc_median_ms"] / out["torque_mpc_median_ms"]
     out["full_dense_over_full_nmpc"] = out["full_dense_median_ms"] / out["full_nmpc_median_ms"]
