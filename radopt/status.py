@@ -103,21 +103,24 @@ def status_from_daqp(flag: int) -> SolveStatus:
     return SolveStatus.FAILED  # -2 cycling, -3 unbounded, -5 nonconvex, -6 overdetermined
 
 
-def status_from_fatrop(stats: dict) -> tuple[SolveStatus, str]:
+def status_from_fatrop(stats: dict, max_iter: int) -> tuple[SolveStatus, str]:
     """Fatrop's outcome from CasADi's stats: (status, text for summary.json's solver_status).
 
-    CasADi reports Fatrop's integer return flag and its unified word (SOLVER_RET_SUCCESS,
-    _LIMITED for the iteration limit, _INFEASIBLE, _NAN, _EXCEPTION, _UNKNOWN)."""
+    CasADi reports Fatrop's integer return flag (0 converged; 1 the iteration cap or a failed
+    line search) and a unified word (SOLVER_RET_SUCCESS, _UNKNOWN, _EXCEPTION). Flag 1 with
+    the iteration count at max_iter is the cap (not_converged, as IPOPT's
+    Maximum_Iterations_Exceeded); a flag 1 before it is returned as failed here, and the
+    caller may grade it further (radopt.ocp.solve keeps a feasible one as inaccurate)."""
     word = str(stats.get("unified_return_status", "SOLVER_RET_UNKNOWN"))
     flag = stats.get("return_status")
-    text = f"Fatrop {word.removeprefix('SOLVER_RET_').lower()} (return flag {flag})"
+    its = int(stats.get("iter_count", 0))
     if stats.get("success") and word == "SOLVER_RET_SUCCESS":
-        return SolveStatus.OPTIMAL, text
-    if word == "SOLVER_RET_LIMITED":
-        return SolveStatus.NOT_CONVERGED, text
-    if word == "SOLVER_RET_INFEASIBLE":
-        return SolveStatus.INFEASIBLE, text
-    return SolveStatus.FAILED, text
+        return SolveStatus.OPTIMAL, f"Fatrop converged (return flag {flag})"
+    if flag == 1 and its >= max_iter:
+        return SolveStatus.NOT_CONVERGED, f"Fatrop stopped at max_iter = {max_iter} (flag 1)"
+    if flag == 1:
+        return SolveStatus.FAILED, f"Fatrop stopped after {its} iterations, line search (flag 1)"
+    return SolveStatus.FAILED, f"Fatrop {word.removeprefix('SOLVER_RET_').lower()} (flag {flag})"
 
 
 def status_from_ipopt(return_status: str) -> SolveStatus:

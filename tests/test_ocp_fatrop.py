@@ -67,6 +67,24 @@ def test_the_stagewise_nlp_is_the_same_nlp(tmp_path, method):
     assert tr_b.opti.ng == tr_a.opti.ng + N  # and its N gap rows tz_{k+1} = tz_k
 
 
+@pytest.mark.slow
+def test_the_stagewise_nlp_is_the_same_nlp_on_the_thermal_model():
+    """The thermal path rows (dT, power, Kn at every sub-step), the quiescent end and the
+    min_energy objective in both orderings: IPOPT's optimal objective equal to 1e-8."""
+    p = _thermal(4).with_(objective="min_energy", final_time_s=400.0)
+    Tg = time_guess_s(p)
+    vals = []
+    for make in (build, build_stagewise):
+        tr = make(p, Tg)
+        tr.opti.solver(
+            "ipopt",
+            {"expand": True, "print_time": False},
+            {"print_level": 0, "tol": 1e-10, "bound_relax_factor": 0.0},
+        )
+        vals.append(float(tr.opti.solve().value(tr.opti.f)))
+    assert vals[1] == pytest.approx(vals[0], rel=1e-8)
+
+
 @pytest.mark.parametrize("method", ["multiple_shooting", "collocation"])
 def test_fatrop_reaches_ipopts_minimum_time(tmp_path, method):
     p = ideal(tmp_path, method)
@@ -139,6 +157,10 @@ def test_ipopt_only_settings_with_fatrop_are_errors(tmp_path):
         ideal(tmp_path, solver='nlp = "fatrop"\nmu_init = 0.1')
     with pytest.raises(InputError, match=r"solver\.max_wall_time_s: .*Fatrop has none"):
         ideal(tmp_path, solver='nlp = "fatrop"\nmax_wall_time_s = 10.0')
+    with pytest.raises(InputError, match=r"solver\.compiled: false selects IPOPT's"):
+        ideal(tmp_path, solver='nlp = "fatrop"\ncompiled = false')
+    with pytest.raises(InputError, match=r"solver\.file_print_level: 8 sets ipopt\.log"):
+        ideal(tmp_path, solver='nlp = "fatrop"\nfile_print_level = 8')
     with pytest.raises(InputError, match=r"solver\.nlp"):
         ideal(tmp_path, solver='nlp = "snopt"')
 
@@ -152,8 +174,10 @@ def test_cli_nlp_flag_reaches_the_summary(tmp_path, capsys):
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert s["nlp"] == "fatrop" and s["final_time_s"] == d["final_time_s"]
     assert d["final_time_s"] == pytest.approx(solve_ocp(p).final_time_s, rel=1e-6)
-    code = main(["solve", str(f), "--nlp", "fatrop", "--time-limit", "5", "--out", str(tmp_path)])
-    assert code == 2 and "Fatrop has none" in capsys.readouterr().err
+    for flags in (["--time-limit", "5"], ["--uncompiled"]):
+        code = main(["solve", str(f), "--nlp", "fatrop", *flags, "--out", str(tmp_path / "x")])
+        err = capsys.readouterr().err
+        assert code == 2 and f"radopt: error: {flags[0]}: IPOPT's" in err, err
 
 
 def test_fatrop_on_the_eigenaxis_matches_ipopt(tmp_path):

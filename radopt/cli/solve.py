@@ -63,6 +63,14 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise InputError(f"--time-limit must be a finite number of seconds > 0, got {limit!r}")
     src = resolve_problem(args.file, kind="ocp")
     prob = ocp.load_ocp(src)
+    if (args.nlp or prob.solver.nlp) == "fatrop":  # name the flag the user gave, not a key
+        for flag, given in (("--time-limit", limit is not None), ("--uncompiled", args.uncompiled)):
+            if given:
+                raise InputError(
+                    f"{flag}: IPOPT's (a wall-clock limit / its reference derivatives), and the "
+                    "NLP solver is Fatrop (--nlp or [solver] nlp); cap Fatrop with [solver] "
+                    "max_iter, or use --nlp ipopt"
+                )
     extras = summary_extras(prob)  # summary.json "limits" and "provenance"
     if limit is not None:
         try:
@@ -104,7 +112,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
                 bar.close()
             summary = interrupted_summary(prob.name, getattr(exc, "radopt_partial", None), extras)
             write_json(out / "summary.json", summary)
-            interrupted(exc, f"IPOPT stopped; summary in {out / 'summary.json'}")
+            who = "Fatrop" if prob.solver.nlp == "fatrop" else "IPOPT"
+            interrupted(exc, f"{who} stopped; summary in {out / 'summary.json'}")
             raise
         if bar is not None:
             bar.close()

@@ -315,8 +315,8 @@ def bench_mpc(
         # set-up: the run's wall time less its steps (plant and logging included: an upper bound)
         setup[key] = max(wall - float(np.nansum(r.solve_ms)) / 1e3, 0.0)
     out["setup_s"] = setup
-    # the same controller as `radopt mpc` flies it: the whole scenario, its estimator, plant
-    # and logging between the steps (the figure a user reads in summary.json solve_time_ms)
+    # the whole scenario, as `radopt mpc` flies it (the figure its summary.json reports in
+    # solve_time_ms); the same loop as the short run, over all of the scenario's events
     whole = run_closed_loop(
         sc if loop_steps is None else _short(sc, loop_steps), "full", progress=progress
     )

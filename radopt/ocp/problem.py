@@ -128,7 +128,9 @@ class SolverSettings(Settings):
     TABLE: ClassVar[str] = "solver"
     DISPERSIBLE: ClassVar[bool] = False
 
-    max_iter: int = setting(1000, "IPOPT iterations", "", lo=0, hi=100_000, ceiling=True)
+    max_iter: int = setting(
+        1000, "iterations of each solve (IPOPT or Fatrop)", "", lo=0, hi=100_000, ceiling=True
+    )
     print_level: int = setting(
         0,
         "IPOPT terminal output: must stay 0 (it would corrupt --json); the log file "
@@ -183,6 +185,16 @@ class SolverSettings(Settings):
                 raise InputError(
                     "solver.max_wall_time_s: a wall-clock limit is IPOPT's (max_wall_time); "
                     "Fatrop has none (set nlp = 'ipopt', or cap its iterations: max_iter)"
+                )
+            if not self.compiled:
+                raise InputError(
+                    "solver.compiled: false selects IPOPT's reference derivatives; Fatrop "
+                    "always runs on CasADi's expansion (remove it, or set nlp = 'ipopt')"
+                )
+            if self.file_print_level != 5:
+                raise InputError(
+                    f"solver.file_print_level: {self.file_print_level} sets ipopt.log's detail; "
+                    "Fatrop writes no log (remove it, or set nlp = 'ipopt')"
                 )
 
     @property

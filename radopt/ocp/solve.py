@@ -190,7 +190,7 @@ class OcpResult:
 
 
 FATROP_DEFAULTS: dict[str, Any] = {
-    # 1e-7, not IPOPT's 1e-8: Fatrop has no acceptable level, and near the optimum of the
+    # 1e-7, not IPOPT's 1e-8: no acceptable level through CasADi, and near the optimum of the
     # thermal slews its dual infeasibility creeps (slew_90deg, 6 intervals: 1e-8 stopped on
     # flag 1 after 125 iterations, 1e-7 converged in 97 to 7e-7 of IPOPT's final time)
     "tol": 1e-7,
@@ -350,12 +350,13 @@ def _start(
     status_txt = str(stats.get("return_status", ""))
     kept_by_radopt = False  # a Fatrop stop graded inaccurate here (CasADi did not accept it)
     if p.solver.nlp == "fatrop" and status_txt != "Not_Started":
-        status, status_txt = status_from_fatrop(stats)
+        status, status_txt = status_from_fatrop(stats, p.solver.max_iter)
         if status is SolveStatus.FAILED and stats.get("return_status") == 1:
-            # Fatrop has no acceptable level: on the quiescent phase of the thermal slews it
-            # stops (flag 1) at a feasible point whose final time is within 4e-7 of IPOPT's
-            # (slew_90deg, 6 intervals), its dual infeasibility no longer falling. A point
-            # feasible to FATROP_FEASIBLE_TOL is graded inaccurate (usable, re-simulated).
+            # CasADi's Fatrop interface takes no acceptable level (acceptable_tol is refused):
+            # on the quiescent phase of the thermal slews its line search fails (flag 1, well
+            # before max_iter) at a feasible point whose final time is within 4e-7 of IPOPT's
+            # (slew_90deg, 6 intervals). A point feasible to FATROP_FEASIBLE_TOL is graded
+            # inaccurate (usable, and re-simulated like every plan); the cap is not_converged.
             viol = constraint_violation(tr.opti)
             if viol <= FATROP_FEASIBLE_TOL:
                 status, kept_by_radopt = SolveStatus.INACCURATE, True
@@ -489,7 +490,7 @@ def solve_ocp(
                 p,
                 SolveStatus.FAILED,
                 float("nan"),
-                f"IPOPT did not start: {starts[0].stats['error']}",
+                f"{'Fatrop' if fatrop else 'IPOPT'} did not start: {starts[0].stats['error']}",
                 starts[0].status_txt,
             )
     best = _best_start(starts)

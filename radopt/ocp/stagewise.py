@@ -45,7 +45,7 @@ def build_stagewise(
     Xg, Ug = guess if guess is not None else eigenaxis_guess(p, T_guess, N)
     Zg = ((Xg - sc.x_off) / sc.x_sc).T
     Vg = (Ug / sc.u_sc).T
-    Zcg = np.repeat(Zg[:, :N], degree, axis=0) if degree else None
+    Zcg = np.tile(Zg[:, :N], (degree, 1)) if degree else None  # zc is [c_1; ...; c_d]
     min_time = p.objective == "min_time"
     peak = p.objective == "min_peak_power"
     thermal = m.actuator == "thermal"

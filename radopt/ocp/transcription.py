@@ -384,7 +384,9 @@ def build(
     Trow = ca.repmat(T, 1, N)
     if degree:
         Zc = opti.variable(m.nx * degree, N)
-        opti.set_initial(Zc, np.repeat(Zg[:, :N], degree, axis=0))
+        # each collocation point starts at its interval's initial state: zc_k = [z_k; ...; z_k]
+        # (np.repeat along the rows interleaved the components: [q0 q0 q0 q1 ...])
+        opti.set_initial(Zc, np.tile(Zg[:, :N], (degree, 1)))
         map_in = (Z[:, :N], V, Trow, Zc)
         z_end, P, defects = map_out = fmap(*map_in)
         opti.subject_to(ca.vec(defects) == 0)
