@@ -740,15 +740,16 @@ front_points = 2
 """
 
 
-def _stop_on_call(n: int):
-    """A stand-in that raises KeyboardInterrupt on its n-th call (1-based), else fails."""
+def _stop_on_call(n: int, real=None):
+    """A stand-in that raises KeyboardInterrupt on its n-th call (1-based); the calls before
+    it go to `real` (None: return None)."""
     calls = []
 
     def f(*a, **k):
         calls.append(1)
         if len(calls) >= n:
             raise KeyboardInterrupt
-        return None
+        return None if real is None else real(*a, **k)
 
     return f
 
@@ -769,16 +770,7 @@ def test_an_interrupted_design_leaves_the_same_keys_at_every_stage(tmp_path, mon
     if stage == "build":
         monkeypatch.setattr(ds._GasSolver, "__init__", _stop_on_call(1))
     elif stage == "search":  # the third IPOPT solve: two done, the first candidate under way
-        real = ds._GasSolver.solve
-        calls = []
-
-        def solve(self, *a, **k):
-            calls.append(1)
-            if len(calls) == 3:
-                raise KeyboardInterrupt
-            return real(self, *a, **k)
-
-        monkeypatch.setattr(ds._GasSolver, "solve", solve)
+        monkeypatch.setattr(ds._GasSolver, "solve", _stop_on_call(3, ds._GasSolver.solve))
     elif stage == "diagnosis":  # no solve succeeds: the elastic diagnosis runs, and is stopped
         monkeypatch.setattr(ds._GasSolver, "solve", lambda self, *a, **k: None)
         monkeypatch.setattr(ds._GasSolver, "binding_group", _stop_on_call(1))
@@ -813,16 +805,7 @@ def test_an_interrupted_simulation_leaves_the_same_keys_at_every_stage(
     if stage == "build":
         monkeypatch.setattr(ol, "Plant", _stop_on_call(1))
     elif stage == "simulate":  # the third interval: two done and logged
-        real = Plant.step
-        calls = []
-
-        def step(self, *a, **k):
-            calls.append(1)
-            if len(calls) == 3:
-                raise KeyboardInterrupt
-            return real(self, *a, **k)
-
-        monkeypatch.setattr(Plant, "step", step)
+        monkeypatch.setattr(Plant, "step", _stop_on_call(3, Plant.step))
     else:
         monkeypatch.setattr(Trajectory, "save_npz", _stop_on_call(1))
     out = tmp_path / "o"

@@ -191,7 +191,7 @@ class SolverSettings(Settings):
                     "solver.compiled: false selects IPOPT's reference derivatives; Fatrop "
                     "always runs on CasADi's expansion (remove it, or set nlp = 'ipopt')"
                 )
-            if self.file_print_level != 5:
+            if self.file_print_level != type(self).file_print_level:  # not the default
                 raise InputError(
                     f"solver.file_print_level: {self.file_print_level} sets ipopt.log's detail; "
                     "Fatrop writes no log (remove it, or set nlp = 'ipopt')"
