@@ -189,3 +189,12 @@ def test_fatrop_on_the_eigenaxis_matches_ipopt(tmp_path):
     assert fa.final_time_s == pytest.approx(ip.final_time_s, rel=1e-6)
     free = solve_ocp(ideal(tmp_path), diagnose=False)
     assert fa.final_time_s > free.final_time_s * (1 + 1e-4)  # the constraint binds
+
+
+def test_fatrop_at_its_iteration_cap_is_not_converged(tmp_path):
+    """Flag 1 is both the cap and a failed line search: at max_iter it is not_converged (as
+    IPOPT's Maximum_Iterations_Exceeded), never kept as an inaccurate solution."""
+    p = ideal(tmp_path, solver='nlp = "fatrop"\nmax_iter = 3')
+    res = solve_ocp(p, diagnose=False)
+    assert res.status.value == "not_converged" and res.outcome == "failed"
+    assert res.solver_status == "Fatrop stopped at max_iter = 3 (flag 1)"
