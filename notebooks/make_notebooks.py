@@ -761,6 +761,73 @@ def pointing() -> list:
     ]
 
 
+def orbit() -> list:
+    """Cells of notebooks/09_orbit.ipynb."""
+    md, code = new_markdown_cell, new_code_cell
+    return [
+        md(
+            "# 09 — One orbit: the environment a CubeSat meets, and nadir pointing through it\n\n"
+            "`leo_nadir`: a 3U in a 500 km Sun-synchronous orbit at the March equinox (the Sun "
+            "in the orbit plane: the longest eclipses), nadir pointing on the MEKF against all "
+            "four disturbances of low Earth orbit: SRP scaled by the Earth's shadow, gravity "
+            "gradient, drag in NRLMSIS 2.1's thermosphere and a 5 mA m^2 residual dipole in "
+            "IGRF-14's field (`docs/environment.md`). One orbit here (5677 s; a test run "
+            "with RADOPT_SHORT set flies 600 s)."
+        ),
+        code(
+            "import math, os\n"
+            "import numpy as np\n"
+            "from IPython.display import Image, display\n"
+            "from radopt.mpc.runner import run_closed_loop\n"
+            "from radopt.mpc.scenario import load_scenario\n"
+            "duration = 600.0 if os.environ.get('RADOPT_SHORT') else 5677.0\n"
+            "sc = load_scenario('leo_nadir', duration_s=duration)\n"
+            "run = run_closed_loop(sc, 'torque', OUT / 'leo_nadir', progress=False)\n"
+            "env = run.summary['environment']\n"
+            "print('eclipse fraction', round(env['eclipse_fraction'], 4),\n"
+            "      'penumbra fraction', round(env['penumbra_fraction'], 5))\n"
+            "print('eclipses [entry, exit] s:', [[round(a), round(b)] for a, b in env['eclipses_s']])\n"
+            "for s in ('srp', 'gravity_gradient', 'aero', 'magnetic'):\n"
+            "    print(f\"{s:<17} rms {env['torque_rms_Nm'][s]:.2e}  max {env['torque_max_Nm'][s]:.2e} N m\")\n"
+            "print('sink K', env['sink_temperature_K'], ' Knudsen', np.round(env['knudsen'], 4))"
+        ),
+        code("display(Image(filename=str(OUT / 'leo_nadir' / 'environment.png')))"),
+        md(
+            "## The eclipse against its closed form\n\n"
+            "With the Sun in the orbit plane the Earth's cylinder of shadow takes asin(R_E / r) "
+            "/ pi of the orbit; the conical umbra is a little shorter, the penumbra a few "
+            "seconds at each end."
+        ),
+        code(
+            "r = 6378.137e3 + 500e3\n"
+            "closed = math.asin(6378.137e3 / r) / math.pi\n"
+            "print(f'cylinder closed form {closed:.4f} of an orbit = {closed * 5677:.0f} s')\n"
+            "for a, b in env['eclipses_s']:\n"
+            "    print(f'eclipse {a:7.1f} .. {b:7.1f} s: {b - a:6.1f} s')\n"
+            "# Key numbers: a whole eclipse lasts the closed form's time within 0.5 %\n"
+            "whole = [b - a for a, b in env['eclipses_s'] if 0 < a and b < run.t_s[-1]]\n"
+            "assert all(abs(d - closed * 5677) < 0.005 * closed * 5677 for d in whole)\n"
+            "assert duration < 2000 or len(whole) == 1"
+        ),
+        md(
+            "## Nadir pointing, scored as ECSS indices on the line of sight\n\n"
+            "The reference turns at the orbit rate (1.1e-3 rad/s); the controller tracks it "
+            "as a trajectory with the rate fed forward."
+        ),
+        code(
+            "p = run.summary['pointing']\n"
+            "for axis in ('los', 'roll'):\n"
+            "    a = p[axis]\n"
+            "    print(f\"{axis:<5} RMS {a['rms_arcsec']:6.2f}  APE {a['APE_arcsec']:6.2f}  \"\n"
+            "          f\"RPE(10 s) {a['RPE_arcsec']['10']:6.2f}  knowledge RMS {a['knowledge_rms_arcsec']:6.2f}\")\n"
+            "display(Image(filename=str(OUT / 'leo_nadir' / 'pointing.png')))\n"
+            "# Key numbers: the limits held, and the line of sight within 3x its knowledge\n"
+            "assert run.summary['limits_violated'] is None\n"
+            "assert p['los']['rms_arcsec'] < 3 * p['los']['knowledge_rms_arcsec']"
+        ),
+    ]
+
+
 NOTEBOOKS = [
     NotebookSpec("01_paper_reproduction.ipynb", paper_reproduction),
     NotebookSpec("02_allocation.ipynb", allocation),
@@ -770,6 +837,7 @@ NOTEBOOKS = [
     NotebookSpec("06_monte_carlo.ipynb", monte_carlo),
     NotebookSpec("07_design.ipynb", design),
     NotebookSpec("08_pointing.ipynb", pointing),
+    NotebookSpec("09_orbit.ipynb", orbit),
 ]
 """Every notebook, in order: add a new one here (see the module docstring)."""
 

@@ -10,8 +10,11 @@ import numpy as np
 
 from radopt.config import Key, TomlReader, read_toml
 from radopt.dynamics.disturbances import gravity_gradient_gain_per_s2, nadir_inertial
+from radopt.dynamics.orbit_disturbances import OrbitDisturbances
 from radopt.dynamics.params import ModelParams
 from radopt.dynamics.quaternion import check_unit_quaternion
+from radopt.environment.settings import EnvironmentSettings, OrbitSettings
+from radopt.environment.timeline import build_timeline, sample_times
 from radopt.errors import InputError
 from radopt.physics.constants import SOLAR_PRESSURE_1AU_N_PER_M2
 from radopt.problems import DEFAULT_SPACECRAFT_REF, PROBLEMS_DIR, resolve_problem
@@ -113,6 +116,10 @@ class Disturbances(Settings):
     )
     torque_const_Nm: np.ndarray = setting(
         (0.0, 0.0, 0.0), "constant body torque", "N m", lo=-1e-3, hi=1e-3, array=True
+    )
+    aero: bool = setting(False, "aerodynamic torque on (needs an [orbit]; closed loop)")
+    magnetic: bool = setting(
+        False, "residual-dipole magnetic torque on (needs an [orbit]; closed loop)"
     )
 
     def check(self) -> None:
@@ -220,6 +227,58 @@ KEYS: dict[str, Key] = {
 def read_disturbances(root: TomlReader) -> Disturbances:
     """The optional [disturbances] table."""
     return Disturbances.read(root.sub("disturbances", required=False))
+
+
+def read_orbit(
+    root: TomlReader, dist: Disturbances, sc: Spacecraft, duration_s: float, dt_s: float
+) -> OrbitDisturbances | None:
+    """The optional [orbit] and [environment] tables: the environment sampled at every step
+    of the run (None without an [orbit]: the fixed Sun of [disturbances])."""
+    d = root.sub("disturbances", required=False)
+    env = EnvironmentSettings.read(root.sub("environment", required=False))  # keys first
+    if not root.has("orbit"):
+        for key in ("aero", "magnetic"):
+            if getattr(dist, key):
+                raise d.fail(key, "needs an [orbit] (the wind and the field come from it)")
+        if root.has("environment"):
+            raise root.fail("environment", "needs an [orbit] table (the environment of what?)")
+        return None
+    orbit = OrbitSettings.read(root.sub("orbit"))
+    if d.has("altitude_m"):
+        raise d.fail("altitude_m", "is not read with an [orbit] (the orbit sets the altitude)")
+    if orbit.type != "heliocentric" and d.has("sun_I"):
+        raise d.fail(
+            "sun_I", f"is not read with an orbit of type {orbit.type!r} (the ephemeris sets it)"
+        )
+    if orbit.type == "heliocentric":
+        for key in ("gravity_gradient", "aero", "magnetic"):
+            if getattr(dist, key):
+                raise d.fail(key, "acts near the Earth only, not in a heliocentric orbit")
+    try:
+        timeline = build_timeline(orbit, env, sample_times(duration_s, dt_s), dist.sun_I)
+    except InputError as exc:
+        raise InputError(f"{root.fname}: {exc}") from None
+    return OrbitDisturbances(
+        timeline,
+        srp=dist.srp,
+        gravity_gradient=dist.gravity_gradient,
+        aero=dist.aero,
+        magnetic=dist.magnetic,
+        srp_pressure_1au_N_per_m2=dist.srp_pressure_N_per_m2,
+        drag_coefficient=env.drag_coefficient,
+        residual_dipole_Am2=env.residual_dipole_Am2,
+        torque_const_Nm=tuple(float(v) for v in dist.torque_const_Nm),
+        orbit_settings=orbit,
+        environment_settings=env,
+    )
+
+
+def require_no_orbit(root: TomlReader, dist: Disturbances) -> None:
+    """Files without an orbit (OCP, open loop): the orbit's torques are errors, not ignored."""
+    d = root.sub("disturbances", required=False)
+    for key in ("aero", "magnetic"):
+        if getattr(dist, key):
+            raise d.fail(key, "needs an [orbit], which only closed-loop scenarios read")
 
 
 def read_mismatch(root: TomlReader, nominal: ModelParams) -> ModelParams:

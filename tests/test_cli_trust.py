@@ -183,10 +183,15 @@ def test_full_ipopt_is_accepted_where_the_docs_list_it(tmp_path, capsys):
     from radopt.mpc.registry import CONTROLLERS
 
     assert "full-ipopt" in CONTROLLERS
+    # a 2-interval horizon: IPOPT's exact Hessian of the 10-interval NLP takes ~40 s to build
+    short = tmp_path / "hold_h2.toml"
+    text = HOLD.read_text()
+    assert "[nmpc]\nhorizon = 10\n" in text
+    short.write_text(text.replace("[nmpc]\nhorizon = 10\n", "[nmpc]\nhorizon = 2\n"))
     rc = main(
         [
             "compare-controllers",
-            str(HOLD),
+            str(short),
             "--controllers",
             "pd,full-ipopt",
             "--duration",

@@ -199,7 +199,9 @@ def test_zero_phase_axis_names_file_and_key(tmp_path):
     key."""
     from radopt.mpc.scenario import load_scenario
 
-    f = edited_scenario(tmp_path, 'type = "hold"', 'type = "hold"\naxis = [0.0, 0.0, 0.0]')
+    f = edited_scenario(
+        tmp_path, 'type = "hold"', 'type = "slew"\nangle_deg = 10.0\naxis = [0.0, 0.0, 0.0]'
+    )
     with pytest.raises(InputError, match=r"edited\.toml: phases\[0\]\.axis: .*non-zero"):
         load_scenario(f)
 

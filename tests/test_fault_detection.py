@@ -123,12 +123,16 @@ def test_gravity_gradient_acts_in_closed_loop_plant(tmp_path):
     p = sc.disturbances.params_at(sc.plant_params, 0.0)
     y = sc.model.evaluate_outputs(sc.x0, np.zeros(sc.model.nu), p.to_vector())
     np.testing.assert_allclose(y["disturbance_torque_Nm"], tau, rtol=1e-9, atol=1e-20)
-    # and what it does: PD at zero error with SRP off commands nothing in the first step, so
-    # the first-step rate change is the gravity-gradient torque alone
+    # and what the controller does with it: the model knows the gravity gradient, so the PD
+    # at zero error (SRP off) commands its opposite, -tau (the plant's response to the torque
+    # alone: test_gravity_gradient_acts_open_loop)
+    from radopt.mpc.runner import make_controller
+
+    pd = make_controller(sc, "pd")
+    cmd = pd.step(sc.x0, 0.0, sc.reference_at(0.0)).info["torque_cmd_Nm"]
+    np.testing.assert_allclose(cmd, -tau, rtol=1e-9, atol=1e-20)
     run = run_closed_loop(sc, "pd", progress=False)
-    assert np.max(np.abs(run.u[0])) < 1e-15
-    w1 = sc.model.layout.rate_radps(run.x[1])
-    np.testing.assert_allclose(w1, first_step_rate_hand(J_NOM, tau), rtol=1e-5, atol=1e-14)
+    assert np.max(np.abs(run.u[0])) > 0  # it acts from the first step
 
 
 def test_gravity_gradient_off_means_no_torque(tmp_path):

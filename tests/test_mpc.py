@@ -156,10 +156,16 @@ def test_cli_bench_and_compare(capsys, tmp_path, monkeypatch):
     # One run exercises every flag (the set-up of the IPOPT controller alone takes ~25 s)
     png = tmp_path / "sweep.png"
     before = _spinners()  # another job on the machine may run such a loop: not ours
+    # a 3-interval horizon: IPOPT's exact Hessian of the 10-interval NLP takes ~40 s to build
+    # (the full NMPC's compiled stage is the same library at every horizon)
+    short = tmp_path / "hold_h3.toml"
+    text = HOLD.read_text()
+    assert "[nmpc]\nhorizon = 10\n" in text
+    short.write_text(text.replace("[nmpc]\nhorizon = 10\n", "[nmpc]\nhorizon = 3\n"))
     flags = "--steps 3 --ipopt-steps 3 --busy 1 --horizons 3,6 --sweep-steps 3 --loop-steps 4"
     rc = main(
-        ["bench", "mpc", *flags.split(), "--dense-max-horizon", "3", "--plot", str(png)]
-        + ["--json"]
+        ["bench", "mpc", "--file", str(short), *flags.split(), "--dense-max-horizon", "3"]
+        + ["--plot", str(png), "--json"]
     )
     d = json.loads(capsys.readouterr().out)
     assert rc == 0

@@ -2,7 +2,8 @@
 (summary.json and --json) against tests/data/summary_keys.json, written by the code before
 the settings, the CLI and the run metrics were reorganised (issue 23; tests/summary_keys.py
 writes the file), and written again on purpose since, for added keys only: the closed
-loop's "limits_violated" and the campaign's "status" (issue 25). A key that moved, vanished
+loop's "limits_violated" and the campaign's "status" (issue 25), the closed loop's
+"environment" (issue 22). A key that moved, vanished
 or was renamed fails here; a new key does too, until the file is written again on purpose
 (`python tests/summary_keys.py tests/data/summary_keys.json`)."""
 

@@ -83,6 +83,10 @@ def applied_value(spec: CampaignSpec, sc, key: str) -> Any:
     if key.startswith("disturbances."):
         v = getattr(sc.disturbances, key.split(".", 1)[1])
         return np.asarray(v).tolist() if np.ndim(v) else float(v)
+    if key.startswith(("orbit.", "environment.")):
+        table, name = key.split(".", 1)
+        v = getattr(sc.orbit, f"{table}_settings").toml_value(name)
+        return np.asarray(v).tolist() if np.ndim(v) else float(v)
     if key == "problem.command_latency_s":
         return sc.command_latency_s
     if key == "initial.w_radps":

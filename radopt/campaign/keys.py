@@ -13,6 +13,7 @@ from __future__ import annotations
 from functools import lru_cache
 from typing import TYPE_CHECKING
 
+from radopt.environment.settings import EnvironmentSettings, OrbitSettings
 from radopt.errors import InputError
 from radopt.mpc.registry import readers_of
 from radopt.mpc.scenario import load_scenario, settings_tables
@@ -28,6 +29,8 @@ _TRUTH_SENSOR_KEYS = {"sensors.attitude_noise_arcsec": None, "sensors.rate_noise
 DISPERSIBLE: dict[str, int | None | str] = {
     **Mismatch.dispersible(),
     **Disturbances.dispersible(),
+    **OrbitSettings.dispersible(),
+    **EnvironmentSettings.dispersible(),
     "problem.command_latency_s": None,
     **Initial.dispersible(),
     "initial.attitude_error_deg": None,
@@ -77,6 +80,13 @@ def _unused_world_key(key: str, sc, truth: bool) -> str | None:
     Sun exclusion), the altitude with gravity gradient off (it sets only that torque's gain
     and the nadir it points to)."""
     dist = sc.disturbances
+    orbit = getattr(sc, "orbit", None)
+    if key.startswith(("orbit.", "environment.")):
+        return _unused_orbit_key(key, orbit)
+    if orbit is not None and key == "disturbances.altitude_m":
+        return "the orbit sets the altitude (disperse orbit.altitude_km)"
+    if orbit is not None and orbit.timeline.earth and key == "disturbances.sun_I":
+        return "the Sun ephemeris sets its direction (disperse orbit.epoch_offset_s)"
     if key == "disturbances.srp_pressure_N_per_m2" and not dist.srp:
         return "the scenario's solar radiation pressure is off (disturbances.srp = false)"
     if key == "disturbances.sun_I" and not dist.srp:
@@ -91,6 +101,50 @@ def _unused_world_key(key: str, sc, truth: bool) -> str | None:
             "the scenario's gravity gradient is off (disturbances.gravity_gradient = false); "
             "the altitude sets only its gain and the nadir"
         )
+    return None
+
+
+def _unused_orbit_key(key: str, orbit) -> str | None:
+    """Why a dispersed [orbit] / [environment] key cannot act (None: it acts)."""
+    if orbit is None:
+        return "the scenario has no [orbit]"
+    o, name = orbit.orbit_settings, key.split(".", 1)[1]
+    elements = (
+        "altitude_km",
+        "semi_major_axis_km",
+        "eccentricity",
+        "inclination_deg",
+        "raan_deg",
+        "arg_perigee_deg",
+        "true_anomaly_deg",
+        "arg_latitude_deg",
+    )
+    if key.startswith("orbit."):
+        if name in elements and o.type != "elements":
+            return f"the orbit is of type {o.type!r}, not elements"
+        if name == "sun_distance_au" and o.type != "heliocentric":
+            return f"the orbit is of type {o.type!r}; the ephemeris sets the Sun's distance"
+        for pair in (
+            ("altitude_km", "semi_major_axis_km"),
+            ("true_anomaly_deg", "arg_latitude_deg"),
+        ):
+            if name in pair and o.type == "elements":
+                given = pair[0] if o.toml_value(pair[0]) is not None else pair[1]
+                if name != given and o.toml_value(name) is None:
+                    return f"the orbit gives {given} (disperse that)"
+        return None
+    e = orbit.environment_settings
+    if not orbit.timeline.earth:
+        return "a heliocentric orbit has no atmosphere or field"
+    if name == "residual_dipole_Am2" and not orbit.magnetic:
+        return "the magnetic torque is off (disturbances.magnetic = false)"
+    if name in ("density_scale", "drag_coefficient", "f107_sfu", "f107a_sfu", "ap"):
+        if not orbit.aero:
+            return "the aerodynamic torque is off (disturbances.aero = false)"
+        if e.atmosphere == "none" or (
+            e.atmosphere == "exponential" and name in ("f107_sfu", "f107a_sfu", "ap")
+        ):
+            return f"the atmosphere model {e.atmosphere!r} does not read it"
     return None
 
 

@@ -11,8 +11,17 @@ with P = 1367 W/m^2 / c at 1 AU, rho_s, rho_d the specular and diffuse fractions
 pressure offset relative to the centre of mass (cp_offset - com_offset). Eclipse is not
 modelled.
 
-Gravity gradient (circular orbit, nadir unit vector o in body axes):
-``tau = 3 mu / r^3 * o x (J o)``.
+Gravity gradient (nadir unit vector o in body axes, r the orbit radius):
+``tau = 3 mu / r^3 * o x (J o)`` (Wertz 1978, eq. 17-46).
+
+Aerodynamic torque in free-molecular flow on the same facets (Wertz 1978 §17.2; Vallado 2013
+§8.6.2 for the flat-plate drag coefficient): with w the unit wind (the spacecraft's velocity
+relative to the co-rotating atmosphere) in body axes and q = C_D rho |v|^2 / 2,
+
+    F = -q A max(0, n . w) w,        tau = (r_c + delta) x F
+
+on each facet facing the wind. Residual magnetic dipole m (A m^2, body) in the field B (T,
+body): ``tau = m x B`` (Wertz 1978 §17.3).
 """
 
 from __future__ import annotations
@@ -82,6 +91,31 @@ def srp_force_torque_body(
         F_tot = F_tot + F
         T_tot = T_tot + _cross(c + np.asarray(cp_offset_m, dtype=float), F)
     return F_tot, T_tot
+
+
+def aero_force_torque_body(
+    wind_B: Any,
+    dimensions_m: np.ndarray,
+    cp_offset_m: np.ndarray,
+    pressure_N_per_m2: Any,
+) -> tuple[Any, Any]:
+    """Free-molecular drag force (N) and torque (N m) in body axes: the unit wind wind_B
+    (body axes), the dynamic pressure C_D rho |v|^2 / 2 (N/m^2); facets facing away from
+    the wind feel nothing (the box is convex: none shades another)."""
+    normals, centres, areas = box_facets(dimensions_m)
+    F_tot = 0
+    T_tot = 0
+    for n, c, A in zip(normals, centres, areas, strict=True):
+        cos = _pos(n[0] * wind_B[0] + n[1] * wind_B[1] + n[2] * wind_B[2])
+        F = -pressure_N_per_m2 * A * cos * wind_B
+        F_tot = F_tot + F
+        T_tot = T_tot + _cross(c + np.asarray(cp_offset_m, dtype=float), F)
+    return F_tot, T_tot
+
+
+def magnetic_torque_body(dipole_Am2: Any, field_B_T: Any) -> Any:
+    """tau = m x B, N m: residual dipole m (A m^2) in the field B (T), both body axes."""
+    return _cross(dipole_Am2, field_B_T)
 
 
 def gravity_gradient_torque_body(J: Any, nadir_B: Any, gain_per_s2: Any) -> Any:

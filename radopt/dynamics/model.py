@@ -22,9 +22,14 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from radopt.dynamics.disturbances import gravity_gradient_torque_body, srp_force_torque_body
+from radopt.dynamics.disturbances import (
+    aero_force_torque_body,
+    gravity_gradient_torque_body,
+    magnetic_torque_body,
+    srp_force_torque_body,
+)
 from radopt.dynamics.layout import ControlLayout, StateLayout
-from radopt.dynamics.params import ModelParams, unpack
+from radopt.dynamics.params import FACES, ModelParams, unpack
 from radopt.dynamics.quaternion import quat_derivative, rotation_matrix_body_to_inertial
 from radopt.errors import InputError
 from radopt.physics.forces import pair_force_N
@@ -42,13 +47,22 @@ class AttitudeModel:
     """The CasADi model. Build once; f, outputs and their Jacobians are CasADi Functions."""
 
     def __init__(
-        self, sc: Spacecraft, actuator: str = "thermal", controls: str = "pair", srp: bool = True
+        self,
+        sc: Spacecraft,
+        actuator: str = "thermal",
+        controls: str = "pair",
+        srp: bool = True,
+        aero: bool = False,
+        magnetic: bool = False,
     ) -> None:
+        """srp, aero, magnetic: whether those torques are in the model at all (their
+        parameters then scale them; a term left out keeps the expression graph small)."""
         if actuator not in ACTUATORS:
             raise InputError(f"actuator must be one of {ACTUATORS}, got {actuator!r}")
         if controls not in CONTROLS:
             raise InputError(f"controls must be one of {CONTROLS}, got {controls!r}")
         self.sc, self.actuator, self.controls, self.srp = sc, actuator, controls, srp
+        self.aero, self.magnetic = aero, magnetic
         n = sc.n_pairs
         self.n_pairs = n
         self.layout = StateLayout(n, thermal=actuator == "thermal")
@@ -78,7 +92,23 @@ class AttitudeModel:
             tau_srp = ca.SX.zeros(3)
         nadir_B = ca.mtimes(R.T, P["nadir_I"])
         tau_gg = gravity_gradient_torque_body(J, nadir_B, P["gravity_gradient_gain_per_s2"])
+        y_env: dict[str, ca.SX] = {"gravity_gradient_torque_Nm": tau_gg}
         tau_dist = tau_dist + tau_srp + tau_gg
+        if aero:
+            _, tau_aero = aero_force_torque_body(
+                ca.mtimes(R.T, P["wind_I"]),
+                sc.dimensions_m,
+                sc.surface.cp_offset_m - sc.com_offset_m,
+                P["aero_pressure_N_per_m2"],
+            )
+            tau_dist = tau_dist + tau_aero
+            y_env["aero_torque_Nm"] = tau_aero
+        if magnetic:
+            tau_mag = magnetic_torque_body(
+                P["residual_dipole_Am2"], ca.mtimes(R.T, P["magnetic_field_I_T"])
+            )
+            tau_dist = tau_dist + tau_mag
+            y_env["magnetic_torque_Nm"] = tau_mag
         outs: dict[str, ca.SX] = {}
         if actuator == "ideal":
             tau_act = u
@@ -90,6 +120,7 @@ class AttitudeModel:
         xdot = ca.vertcat(quat_derivative(q, w), wdot, *xdot_th)
         self.f = ca.Function("f", [x, u, p], [xdot], ["x", "u", "p"], ["xdot"])
         y = {"torque_Nm": tau_act, "disturbance_torque_Nm": tau_dist, "srp_torque_Nm": tau_srp}
+        y.update(y_env)
         y.update(outs)
         self.output_names = tuple(y)
         self.output_sizes = tuple(int(v.numel()) for v in y.values())
@@ -144,7 +175,7 @@ class AttitudeModel:
                 T_b_K=tb,
                 I_a_A=Ia[i],
                 I_b_A=Ib[i],
-                T_sink_K=Ts,
+                T_sink_K=Ts + P["face_sink_offset_K"][FACES.index(pair.face)],
                 gas_conductance_W_per_K=G,
                 area_m2=v.area_m2,
                 emissivity=v.emissivity,

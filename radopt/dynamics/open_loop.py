@@ -28,6 +28,7 @@ from radopt.scenario import (
     read_disturbances,
     read_initial,
     read_mismatch,
+    require_no_orbit,
     resolve_spacecraft,
 )
 from radopt.settings import Settings, setting
@@ -235,6 +236,7 @@ def load_open_loop(path: str | Path) -> OpenLoopProblem:
     actuator = pr.key(KEYS, "problem.actuator")
     controls = pr.key(KEYS, "problem.controls")
     dist = read_disturbances(root)
+    require_no_orbit(root, dist)
     model = AttitudeModel(sc, actuator=actuator, controls=controls, srp=dist.srp)
     dt = pr.key(KEYS, "problem.dt_s")
     dur = pr.key(KEYS, "problem.duration_s")

@@ -12,6 +12,9 @@ import numpy as np
 from radopt.errors import InputError
 from radopt.physics.constants import SOLAR_PRESSURE_1AU_N_PER_M2
 
+FACES = ("+x", "-x", "+y", "-y", "+z", "-z")
+"""The box's faces in the order of face_sink_offset_K (radopt.dynamics.disturbances.box_facets)."""
+
 
 @dataclass(frozen=True)
 class ModelParams:
@@ -32,6 +35,16 @@ class ModelParams:
     nadir_I: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -1.0]))
     gravity_gradient_gain_per_s2: float = 0.0
     torque_const_Nm: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    # in orbit (radopt.environment): the wind the spacecraft meets (unit, inertial) and its
+    # dynamic pressure 1/2 C_D rho |v|^2 (N/m^2); the geomagnetic field (T, inertial) and the
+    # spacecraft's residual dipole (A m^2, body)
+    wind_I: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
+    aero_pressure_N_per_m2: float = 0.0
+    magnetic_field_I_T: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    residual_dipole_Am2: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    # each actuator face's housing (sink) above sink_temperature_K, K, in FACES order (in
+    # orbit: radopt.environment.housing)
+    face_sink_offset_K: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
     def __post_init__(self) -> None:
         J = np.asarray(self.inertia_kgm2, dtype=float)
@@ -43,7 +56,15 @@ class ModelParams:
                 f"got {self.inertia_kgm2!r}"
             )
         object.__setattr__(self, "inertia_kgm2", J)
-        for name in ("sun_I", "nadir_I", "torque_const_Nm"):
+        for name in (
+            "sun_I",
+            "nadir_I",
+            "torque_const_Nm",
+            "wind_I",
+            "magnetic_field_I_T",
+            "residual_dipole_Am2",
+            "face_sink_offset_K",
+        ):
             object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
         for name in (
             "force_gain",
@@ -55,9 +76,15 @@ class ModelParams:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise InputError(f"model parameter {name} must be > 0, got {v!r}")
-        s = np.linalg.norm(self.sun_I)
-        if not abs(s - 1.0) < 1e-6:
-            raise InputError(f"model parameter sun_I must be a unit vector (norm {s:.3g})")
+        for name in ("sun_I", "wind_I"):
+            s = np.linalg.norm(getattr(self, name))
+            if not abs(s - 1.0) < 1e-6:
+                raise InputError(f"model parameter {name} must be a unit vector (norm {s:.3g})")
+        if not (np.isfinite(self.aero_pressure_N_per_m2) and self.aero_pressure_N_per_m2 >= 0):
+            raise InputError(
+                f"model parameter aero_pressure_N_per_m2 must be >= 0, got "
+                f"{self.aero_pressure_N_per_m2!r}"
+            )
 
     @staticmethod
     def size() -> int:

@@ -282,6 +282,15 @@ class AttitudeEstimator:
         )
 
     # -- latency compensation ----------------------------------------------------------------------
+    def set_environment(self, params: ModelParams) -> None:
+        """The model parameters of this moment of the orbit (the Sun, the nadir, the wind,
+        the field as the flight software knows them): every filter predicts with them."""
+        self.params = params
+        vec = params.to_vector()
+        for f in (self.rate, getattr(self, "thermal", None)):
+            if f is not None:
+                f._p = vec
+
     def predict_over_latency(self, dt_s: float, commands, x=None) -> np.ndarray:
         """The last estimate carried dt_s ahead on the model f (RK4), with commands applied.
 

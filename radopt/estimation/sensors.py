@@ -199,7 +199,8 @@ class StarTracker:
 
     No solution is delivered for an exposure inside an outage, at a body rate beyond the
     tracking limits (config.too_fast) or with the Sun within the exclusion angle of the
-    boresight (sun_I: the Sun's inertial direction; None: no Sun); each is counted.
+    boresight (sun_I: the Sun's inertial direction, or a function of time giving it, None
+    behind the Earth; None: no Sun); each is counted.
     """
 
     def __init__(
@@ -207,7 +208,7 @@ class StarTracker:
         config: StarTrackerConfig,
         rng: np.random.Generator,
         t0_s: float,
-        sun_I: np.ndarray | None = None,
+        sun_I=None,
     ) -> None:
         self.config, self.rng, self.t0_s = config, rng, float(t0_s)
         b = config.boresight
@@ -217,7 +218,10 @@ class StarTracker:
         self.n_skipped_outage = 0
         self.n_skipped_rate = 0
         self.n_skipped_sun = 0
-        self._sun = None if sun_I is None else np.asarray(sun_I, float) / np.linalg.norm(sun_I)
+        # the Sun's direction: fixed, or (in orbit) a function of time
+        self._sun_at = sun_I if callable(sun_I) else None
+        fixed = None if sun_I is None or callable(sun_I) else np.asarray(sun_I, float)
+        self._sun = None if fixed is None else fixed / np.linalg.norm(fixed)
         self._limited = config.max_rate_cross_radps > 0 or config.max_rate_roll_radps > 0
 
     def noise_rad(self) -> np.ndarray:
@@ -242,8 +246,9 @@ class StarTracker:
                 self.n_skipped_rate += 1
                 continue
             q_true = truth.quaternion(t_exp)
-            if self._sun is not None and c.sun_exclusion_rad > 0:
-                cos_sun = float(_rotate(q_true, self._b) @ self._sun)
+            sun = self._sun if self._sun_at is None else self._sun_at(t_exp)
+            if sun is not None and c.sun_exclusion_rad > 0:
+                cos_sun = float(_rotate(q_true, self._b) @ sun)
                 if cos_sun > np.cos(c.sun_exclusion_rad):
                     self.n_skipped_sun += 1
                     continue

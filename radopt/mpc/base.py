@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -35,11 +36,44 @@ feedback, 304 without; spinup_hold, 1 RPM: 5.7 with, 14.5 without; docs/pointing
 
 @dataclass(frozen=True)
 class Reference:
-    """What the controller tracks: attitude (if track_attitude) and body rate."""
+    """What the controller tracks: attitude (if track_attitude) and body rate.
+
+    dw_radps2: the reference's body angular acceleration (fed forward; None: zero). source,
+    t_s: the guidance it came from (radopt.mpc.guidance: .at(t) -> Reference) and its time,
+    so it can be carried over a horizon exactly.
+    """
 
     q: np.ndarray
     w_radps: np.ndarray
     track_attitude: bool = True
+    dw_radps2: np.ndarray | None = field(default=None, compare=False)
+    source: Any = field(default=None, compare=False, repr=False)
+    t_s: float = field(default=0.0, compare=False)
+
+    def propagated(self, tau_s: float) -> Reference:
+        """The reference tau_s seconds on: its guidance's at t_s + tau_s if it has one, else
+        a tracked attitude turning at its body rate w (q (x) exp(w tau / 2), exact for a rate
+        constant in the body, as nadir pointing on a circular orbit); holds, slews and spins
+        are unchanged."""
+        if self.source is not None and tau_s != 0.0:
+            return self.source.at(self.t_s + tau_s)
+        n = float(np.linalg.norm(self.w_radps))
+        if not self.track_attitude or n < 1e-15 or tau_s == 0.0:
+            return self
+        dq = quat_from_axis_angle(np.asarray(self.w_radps) / n, n * tau_s)
+        return Reference(quat_multiply(self.q, dq), self.w_radps, True)
+
+    def feedforward_torque_Nm(self, inertia_kgm2: np.ndarray) -> np.ndarray:
+        """The torque that makes the body follow a tracked attitude's rate and acceleration:
+        J dw + w x (J w) (Euler's equation); zero for holds and spins."""
+        if not self.track_attitude:
+            return np.zeros(3)
+        J = np.asarray(inertia_kgm2, dtype=float)
+        w = np.asarray(self.w_radps, dtype=float)
+        tau = np.cross(w, J @ w)
+        if self.dw_radps2 is not None:
+            tau = tau + J @ np.asarray(self.dw_radps2, dtype=float)
+        return tau
 
     def line_of_sight_B(self, boresight_B) -> np.ndarray:
         """The body axis pointing is scored on: the spin axis of a spin, else (a tracked
@@ -61,6 +95,13 @@ class Controller:
 
     def set_failed(self, failed: list[int]) -> None:  # noqa: B027 - optional hook
         """Pairs that no longer respond (their currents are forced to zero by the plant)."""
+
+    def set_environment(self, params) -> None:
+        """The model parameters (radopt.dynamics.params.ModelParams) of this moment of the
+        orbit: the Sun, its pressure, the nadir, the wind, the field (what the flight
+        software knows). A controller that predicts from self.params takes them here."""
+        if hasattr(self, "params"):
+            self.params = params
 
 
 def governed_reference(q_meas: np.ndarray, ref: Reference, max_error_rad: float) -> Reference:

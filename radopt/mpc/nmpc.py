@@ -336,6 +336,13 @@ class FullNMPC(Controller):
         # CasADi vec() is column-major over (nu, H): stage by stage
         return lb.ravel(), ub.ravel()
 
+    def set_environment(self, params: ModelParams) -> None:
+        """This moment's environment: read by the outputs the step evaluates (the power and
+        Knudsen checks); the NLP keeps the parameters it was built with (its disturbance
+        observer takes up what they miss). The structured NMPC takes them whole."""
+        self.params = params
+        self._p0 = params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+
     def step(self, x_meas, t_s, ref: Reference) -> StepResult:
         """One RTI (or IPOPT) step from the measured state."""
         t0 = time.perf_counter()
@@ -350,9 +357,12 @@ class FullNMPC(Controller):
         Vprev = self.V[0]
         # residual torque the model does not explain, estimated from the rate history
         y = self.model.evaluate_outputs(x_meas, Vprev * self.s.current_scale_A, self._p0)
+        # the model's own disturbances (SRP; in orbit also gravity gradient, drag, the known
+        # dipole) are in its prediction: the observer takes what is left
         d_res = self.obs.update(
-            self.model.layout.rate_radps(x_meas), y["torque_Nm"] + y["srp_torque_Nm"]
+            self.model.layout.rate_radps(x_meas), y["torque_Nm"] + y["disturbance_torque_Nm"]
         )
+        self._ref_now = ref  # a moving reference is carried over the horizon per stage
         P = np.concatenate(
             [x_meas, ref.q, ref.w_radps, [1.0 if ref.track_attitude else 0.0], Vprev, d_res]
         )

@@ -216,6 +216,15 @@ class StructuredNMPC(FullNMPC):
         if self.qp_solver == "hpipm":
             self._build_hpipm()
 
+    def set_environment(self, params: ModelParams) -> None:
+        """This moment's environment in every stage's parameters (the Sun, its pressure, the
+        nadir, the wind and the field enter the compiled stage as inputs)."""
+        super().set_environment(params)
+        base = params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+        k0 = len(SYMBOLIC_SETTINGS) + 2
+        self._prm[k0:] = base
+        self._prm_in.reshape(self.H, -1)[:, k0:] = base
+
     def _stage_arrays(self):
         """The last evaluation's outputs as per-stage arrays (N, rows, cols)."""
         H, nx, nu = self.H, self.model.nx, self.nu
@@ -249,6 +258,12 @@ class StructuredNMPC(FullNMPC):
         self._V_in[:] = V.ravel()
         self._Vp_in[:] = Vp.ravel()
         self._ref_in[:] = np.tile(np.concatenate([P[nx : nx + 8], P[nx + 8 + nu :]]), H)
+        ref = getattr(self, "_ref_now", None)
+        if ref is not None and ref.track_attitude and np.any(ref.w_radps != 0):
+            # a turning reference (nadir): stage k is scored at the end of its interval
+            R = self._ref_in.reshape(H, N_REF)
+            for k in range(H):
+                R[k, :4] = ref.propagated((k + 1) * self.s.dt_s).q
         self._eval()
         X, ra, Ja, g, G, AB = self._stage_arrays()
         rc = V @ self._Cv.T + Vp @ self._Cp.T  # (H, 2 nu)

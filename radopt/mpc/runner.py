@@ -209,6 +209,8 @@ def run_closed_loop(
     if bar is not None:
         bar.set_description(f"{sc.name}/{sup.controller.name}")
     failures = FailureSchedule(sc.failures)
+    known = sc.orbit.as_known_to_the_model() if sc.orbit is not None else None
+    housing = make_housing(sc)  # the faces' housings (sinks) in orbit, if modelled
     lay = sc.model.layout
     nu = sc.model.nu
     x = sc.x0.copy()
@@ -240,6 +242,14 @@ def run_closed_loop(
             t = k * sc.dt_s
             if failures.due(t):
                 sup.set_failed(failures.failed)
+            if known is not None:  # in orbit: the environment of this step, as known on board
+                now = known.params_at(sc.controller_params, t)
+                if housing is not None:  # the sinks as the housings' thermistors read them
+                    offsets = housing.measured_offsets_K(now.sink_temperature_K)
+                    now = now.with_(face_sink_offset_K=offsets)
+                sup.set_environment(now)
+                if hasattr(sensing, "set_environment"):
+                    sensing.set_environment(now)
             with InterruptGuard():  # a signal inside the estimator's CasADi calls stops the run
                 x_seen = sensing.observe(t, x, u_sent)
             cmd = quantise_command(sup.step(x_seen, t, sc.reference_at(t), nu), sc.current_step_A)
@@ -247,13 +257,18 @@ def run_closed_loop(
             if cmd.fallback is not None:
                 fallbacks.append({"step": k, "t_s": t, "reason": cmd.fallback, "used": cmd.used})
             U[k] = cmd.currents_A
-            params = sc.disturbances.params_at(sc.plant_params, t)
+            params = sc.plant_params_at(t)
+            if housing is not None:
+                offsets = housing.plant_offsets_K(params.sink_temperature_K)
+                params = params.with_(face_sink_offset_K=offsets)
             try:
                 x = apply_command(plant, x, u_sent, cmd.currents_A, sc.command_latency_s, params)
             except PlantError as exc:  # the run ends here, marked failed (never a score)
                 stop = f"step {k} (t = {t:g} s): {exc}"
                 break
             u_sent = cmd.currents_A
+            if housing is not None:
+                housing.step(lay.quaternion(X[k]), t, sc.dt_s)
             X[k + 1] = x
             ref_next = sc.reference_at(t + sc.dt_s)
             point[k + 1] = pointing_error_arcsec(lay.quaternion(x), ref_next, los_B)
@@ -311,6 +326,7 @@ def run_closed_loop(
         interrupted=interrupted is not None,
         failed=failures.failed,
         controller_build=build,
+        housing_K=None if housing is None else np.asarray(housing.history_K[: done + 1]),
     )
     if interrupted is not None:
         raise interrupted
@@ -343,6 +359,13 @@ def apply_command(plant: Plant, x, u_sent, u_new, latency_s: float, params) -> n
     return plant.step(x_mid, u_new, dt_s=dt - latency_s, params=params)[0]
 
 
+from radopt.mpc.run_environment import (  # noqa: E402
+    environment_report,
+    make_housing,
+    plot_environment,
+)
+
+
 def finish_run(
     sc: MpcScenario,
     name: str,
@@ -360,8 +383,12 @@ def finish_run(
     interrupted: bool = False,
     failed: list[int] | None = None,
     controller_build: dict | None = None,
+    housing_K: np.ndarray | None = None,
 ) -> RunOutput:
     """Outputs along the run, its summary and, with out, summary.json, run.npz and the plots.
+
+    housing_K: the faces' housing temperatures (samples, 6) K in orbit with housing =
+    "lumped": the plant's sinks at each sample.
 
     controller_build: how the controller was built (the full NMPC's "build_info": whether its
     stage function is compiled and, if not, why), the summary's "controller_build" (null for
@@ -378,10 +405,18 @@ def finish_run(
     U_eff = U
     if sc.command_latency_s > 0 and len(U):
         U_eff = np.vstack([np.zeros((1, U.shape[1])), U[:-1]])
+    params_at = sc.plant_params_at
+    if housing_K is not None:
+
+        def params_at(t_s: float):
+            p = sc.plant_params_at(t_s)
+            k = min(int(round(t_s / sc.dt_s)), len(housing_K) - 1)
+            return p.with_(face_sink_offset_K=housing_K[k] - p.sink_temperature_K)
+
     ys = plant.sample_outputs(
         X,
         U_eff,  # (0, nu) for a run with no step: zero commands at the one sample
-        params_at=lambda t: sc.disturbances.params_at(sc.plant_params, t),
+        params_at=params_at,
     )
     summary = summarize_run(
         sc, name, t_s, point, solve_ms, ys["power_W"][:, 0], ys["dT_K"], fallbacks, X
@@ -404,6 +439,7 @@ def finish_run(
         cf = control_filter_report(sc, sensing, failed=error is not None)
         summary["estimation"]["control_filter"] = cf
     summary["command_latency_s"] = sc.command_latency_s
+    summary["environment"] = environment_report(sc, t_s, ys, X, housing_K)
     summary["controller_build"] = controller_build
     summary["limits"] = getattr(sc, "limits", None) or None  # in force, and where from
     summary["provenance"] = provenance(getattr(sc, "input_files", ()), sc.seed)
@@ -452,6 +488,8 @@ def finish_run(
         )
         from radopt.mpc.plots import plot_run
 
-        summary["figures"] = [str(p) for p in plot_run(run, sc, out)]
+        figures = plot_run(run, sc, out)
+        env_png = plot_environment(sc, t_s, ys, X, out, housing_K)
+        summary["figures"] = [str(p) for p in figures + ([env_png] if env_png else [])]
         write_json(out / "summary.json", summary)
     return run

@@ -11,8 +11,10 @@ import numpy as np
 
 from radopt.config import Key, table_keys
 from radopt.dynamics.model import AttitudeModel
+from radopt.dynamics.orbit_disturbances import OrbitDisturbances
 from radopt.dynamics.params import ModelParams
 from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
+from radopt.environment.settings import EnvironmentSettings, OrbitSettings
 from radopt.errors import InputError
 from radopt.estimation.config import (
     ESTIMATOR_TYPES,
@@ -25,6 +27,7 @@ from radopt.estimation.config import (
 from radopt.estimation.control_filter import ControlFilterConfig
 from radopt.log import logger
 from radopt.mpc.base import Reference
+from radopt.mpc.guidance import DirectionGuidance, GroundTargetGuidance, NadirGuidance
 from radopt.mpc.settings import (
     NmpcSettings,
     PdSettings,
@@ -44,6 +47,7 @@ from radopt.scenario import (
     read_disturbances,
     read_initial,
     read_mismatch,
+    read_orbit,
     resolve_spacecraft,
 )
 from radopt.settings import REQUIRED, Settings, built_in_file, setting, setting_of_key
@@ -102,15 +106,62 @@ def _whole_steps(what: str, duration: float, dt: float) -> int:
     return int(round(k))
 
 
+PHASE_TYPES = ("hold", "slew", "spin", "nadir", "sun", "target", "ground_target")
+
 _PHASE_KEYS: dict[str, Key] = {
     "phases.type": Key(
-        "choice", "what is tracked", default="hold", options=("hold", "slew", "spin")
+        "choice",
+        "what is tracked (nadir, sun, ground_target: need an [orbit])",
+        default="hold",
+        options=PHASE_TYPES,
     ),
     "phases.axis": AXIS_KEY,
     "phases.angle_deg": Key("number", "slew angle (type slew)", "deg", -360.0, 360.0, "required"),
     "phases.rate_rpm": Key("number", "spin rate (type spin)", "rpm", -60.0, 60.0, "required"),
     "phases.label": Key("string", "label in outputs", doc_default="the type"),
+    "phases.boresight_B": Key(
+        "vector",
+        "body axis pointed (nadir: at the Earth's centre; sun: at the Sun; target: at target_I)",
+        "1",
+        -1e3,
+        1e3,
+        doc_default="[pointing] boresight_B",
+        n=3,
+    ),
+    "phases.second_axis_B": Key(
+        "vector",
+        "body axis kept nearest a second direction (nadir: the velocity; sun, target: the "
+        "celestial north, ECI z)",
+        "1",
+        -1e3,
+        1e3,
+        [1.0, 0.0, 0.0],
+        n=3,
+    ),
+    "phases.lat_deg": Key(
+        "number", "geodetic latitude of the ground target", "deg", -90.0, 90.0, "required"
+    ),
+    "phases.lon_deg": Key(
+        "number", "longitude of the ground target (east)", "deg", -360.0, 360.0, "required"
+    ),
+    "phases.height_m": Key(
+        "number", "height of the ground target above the WGS 84 ellipsoid", "m", -500.0, 1e4, 0.0
+    ),
+    "phases.target_I": Key(
+        "vector", "inertial direction pointed at (type target)", "1", -1e3, 1e3, "required", n=3
+    ),
 }
+
+PHASE_TAKES = {
+    "hold": (),
+    "slew": ("angle_deg", "axis"),
+    "spin": ("rate_rpm", "axis"),
+    "nadir": ("boresight_B", "second_axis_B"),
+    "sun": ("boresight_B", "second_axis_B"),
+    "target": ("boresight_B", "second_axis_B", "target_I"),
+    "ground_target": ("boresight_B", "second_axis_B", "lat_deg", "lon_deg", "height_m"),
+}
+"""The keys each phase type reads beyond t_s, type and label (others are errors)."""
 
 
 @dataclass(frozen=True)
@@ -121,7 +172,8 @@ class Phase(Settings):
     DISPERSIBLE: ClassVar[bool] = False
     EXTRA_KEYS: ClassVar[dict[str, Key]] = _PHASE_KEYS
 
-    reference: Reference
+    # a fixed Reference or a guidance (radopt.mpc.guidance: .at(t) -> Reference)
+    reference: Reference | NadirGuidance | DirectionGuidance | GroundTargetGuidance
     label: str
     t_start_s: float = setting(
         0.0, "start of the phase (at most duration_s)", "s", lo=0.0, hi=1e6, toml="t_s"
@@ -233,6 +285,20 @@ class MpcScenario(Settings):
     )
     control_filter: ControlFilterConfig = field(default_factory=ControlFilterConfig)
     input_files: tuple[Path, ...] = ()  # the scenario file and its spacecraft file
+    orbit: OrbitDisturbances | None = None  # [orbit]: the environment along the run
+
+    def plant_params_at(self, t_s: float) -> ModelParams:
+        """The plant's parameters at t_s: its own, with the disturbances of that moment."""
+        if self.orbit is not None:
+            return self.orbit.params_at(self.plant_params, t_s)
+        return self.disturbances.params_at(self.plant_params, t_s)
+
+    def model_params_at(self, t_s: float) -> ModelParams:
+        """The controllers' model parameters at t_s: theirs, with the environment as the
+        flight software knows it (radopt.dynamics.orbit_disturbances)."""
+        if self.orbit is not None:
+            return self.orbit.as_known_to_the_model().params_at(self.controller_params, t_s)
+        return self.controller_params
 
     def check(self) -> None:
         # the window may reach past a run shortened in code: scoring cuts it at the run's end
@@ -264,7 +330,7 @@ class MpcScenario(Settings):
         for ph in self.phases:
             if t_s >= ph.t_start_s:
                 ref = ph.reference
-        return ref
+        return ref if isinstance(ref, Reference) else ref.at(t_s)
 
 
 def _scenario_keys() -> dict[str, Key]:
@@ -278,6 +344,14 @@ def _scenario_keys() -> dict[str, Key]:
         "failures.pair": Key("integer", "index of the failed pair (0 .. pairs - 1)", "", 0, 10_000),
         **LIMIT_KEYS,
         **{k: v for k, v in own.items() if k.startswith("actuator.")},
+        **OrbitSettings.keys(),
+        **EnvironmentSettings.keys(),
+        "initial.on_reference": Key(
+            "boolean",
+            "start on the first phase's reference, attitude and rate (a nadir, sun, target or "
+            "ground_target phase; q and w_radps are then not given)",
+            default=False,
+        ),
     }
 
 
@@ -322,6 +396,8 @@ def load_scenario(
             "pointing",
             "control_filter",
             "actuator",
+            "orbit",
+            "environment",
         },
         overrides,
     )
@@ -334,9 +410,14 @@ def load_scenario(
     lim.unknown_keys(table_keys(KEYS, "limits"))
     sc = effective_limits(lim, KEYS, sc)
     dist = read_disturbances(root)
-    model = AttitudeModel(sc, actuator="thermal", controls="pair", srp=dist.srp)
-    nominal = dist.params_at(model.nominal_params(), 0.0)
-    plant = read_mismatch(root, nominal)
+    model = AttitudeModel(
+        sc,
+        actuator="thermal",
+        controls="pair",
+        srp=dist.srp,
+        aero=dist.aero,
+        magnetic=dist.magnetic,
+    )
     dt = pr.key(KEYS, "problem.dt_s")
     dur = pr.key(KEYS, "problem.duration_s")
     try:
@@ -358,6 +439,12 @@ def load_scenario(
             )
         _whole_steps(duration_name, d, dt)
         dur = d
+    orbit = read_orbit(root, dist, sc, dur, dt)
+    if orbit is not None:
+        nominal = orbit.as_known_to_the_model().params_at(model.nominal_params(), 0.0)
+    else:
+        nominal = dist.params_at(model.nominal_params(), 0.0)
+    plant = read_mismatch(root, nominal)
     hw = pr.key(KEYS, "problem.hold_window_s", [0.0, file_dur])
     if not 0.0 <= hw[0] < hw[1] <= file_dur:
         raise pr.fail(
@@ -374,27 +461,26 @@ def load_scenario(
             hw.tolist(),
         )
         hold = (0.0, dur)
+    ini = root.sub("initial", required=False)
+    on_ref = bool(ini.key(KEYS, "initial.on_reference"))
+    if on_ref:
+        for key in ("q", "w_radps"):
+            if ini.has(key):
+                raise ini.fail(key, "is not read with on_reference = true (the reference sets it)")
+        root.data["initial"] = {k: v for k, v in ini.data.items() if k != "on_reference"}
     q0, w0 = read_initial(root)
+    legacy = {"attitude_noise_arcsec", "rate_noise_radps", "delay_steps"}
+    sensors = read_sensor_config(root, allowed_extra_keys=legacy)
     phases = []
     for ph in root.items("phases"):
         ph.unknown_keys(Phase.key_names())
         kind = ph.key(KEYS, "phases.type")
-        takes = {"hold": (), "slew": ("angle_deg",), "spin": ("rate_rpm",)}[kind]
-        for key in ("angle_deg", "rate_rpm"):
+        takes = PHASE_TAKES[kind]
+        for key in sorted({k for v in PHASE_TAKES.values() for k in v}):
             if ph.has(key) and key not in takes:  # never silently ignored
-                what = f"takes {takes[0]}" if takes else "holds the initial attitude"
+                what = f"reads {', '.join(takes)}" if takes else "holds the initial attitude"
                 raise ph.fail(key, f"is not read by a {kind} phase (type = {kind!r} {what})")
-        axis = ph.key(KEYS, "phases.axis")
-        if not np.linalg.norm(axis) >= 1e-9:
-            raise ph.fail("axis", f"must be a non-zero vector, got {axis.tolist()}")
-        axis = axis / np.linalg.norm(axis)
-        if kind == "hold":
-            ref = Reference(q0, np.zeros(3), True)
-        elif kind == "slew":
-            ang = np.radians(ph.key(KEYS, "phases.angle_deg", None))
-            ref = Reference(quat_multiply(q0, quat_from_axis_angle(axis, ang)), np.zeros(3), True)
-        else:
-            ref = Reference(q0, axis * ph.key(KEYS, "phases.rate_rpm", None) * RPM, False)
+        ref = _phase_reference(root, ph, kind, q0, orbit, sensors)
         t_ph = ph.key(KEYS, "phases.t_s")
         if t_ph > file_dur:
             raise ph.fail("t_s", f"{t_ph!r} s is after the end of the run ({file_dur:g} s)")
@@ -404,8 +490,15 @@ def load_scenario(
             )
         )
     phases.sort(key=lambda p: p.t_start_s)
-    legacy = {"attitude_noise_arcsec", "rate_noise_radps", "delay_steps"}
-    sensors = read_sensor_config(root, allowed_extra_keys=legacy)
+    if on_ref:
+        first = phases[0].reference
+        if isinstance(first, Reference) or phases[0].t_start_s > 0:
+            raise ini.fail(
+                "on_reference",
+                "needs a nadir, sun, target or ground_target phase at t_s = 0 to start on",
+            )
+        r0 = first.at(0.0)
+        q0, w0 = r0.q, r0.w_radps
     est_cfg = read_estimator_config(root)
     if estimator is not None:
         if estimator not in ESTIMATOR_TYPES:
@@ -501,6 +594,7 @@ def load_scenario(
         controller_params=nominal,
         plant_params=plant,
         disturbances=dist,
+        orbit=orbit,
         dt_s=dt,
         duration_s=dur,
         hold_window_s=hold,
@@ -525,6 +619,57 @@ def load_scenario(
         limits=limits_report(sc, {"knudsen": (list(nmpc.knudsen), kn_src)}),
         input_files=tuple(p for p in (path, Path(sc.source)) if str(p)),
     )
+
+
+def _phase_reference(root, ph, kind: str, q0, orbit, sensors):
+    """The Reference (or guidance giving one at each time) of a [[phases]] table."""
+    if kind in ("slew", "spin"):
+        axis = ph.key(KEYS, "phases.axis")
+        if not np.linalg.norm(axis) >= 1e-9:
+            raise ph.fail("axis", f"must be a non-zero vector, got {axis.tolist()}")
+        axis = axis / np.linalg.norm(axis)
+    if kind == "hold":
+        return Reference(q0, np.zeros(3), True)
+    if kind == "slew":
+        ang = np.radians(ph.key(KEYS, "phases.angle_deg", None))
+        return Reference(quat_multiply(q0, quat_from_axis_angle(axis, ang)), np.zeros(3), True)
+    if kind == "spin":
+        return Reference(q0, axis * ph.key(KEYS, "phases.rate_rpm", None) * RPM, False)
+    b1 = _unit_key(ph, "boresight_B", _pointing(root, sensors).boresight_B)
+    b2 = _unit_key(ph, "second_axis_B")
+    if abs(float(b1 @ b2)) > 0.999:
+        raise ph.fail("second_axis_B", f"must not be along boresight_B ({b1.tolist()})")
+    timeline = None if orbit is None else orbit.timeline
+    if kind == "nadir":
+        if timeline is None or not timeline.earth:
+            raise ph.fail("type", "a nadir phase needs an [orbit] about the Earth")
+        return NadirGuidance(timeline, tuple(b1), tuple(b2))
+    if kind == "ground_target":
+        if timeline is None or not timeline.earth:
+            raise ph.fail("type", "a ground_target phase needs an [orbit] about the Earth")
+        return GroundTargetGuidance(
+            timeline,
+            np.radians(ph.key(KEYS, "phases.lat_deg", None)),
+            np.radians(ph.key(KEYS, "phases.lon_deg", None)),
+            ph.key(KEYS, "phases.height_m"),
+            tuple(b1),
+            tuple(b2),
+        )
+    if kind == "sun" and timeline is None:
+        raise ph.fail("type", "a sun phase needs an [orbit] (the Sun's direction comes from it)")
+    target = _unit_key(ph, "target_I", None) if kind == "target" else None  # required
+    return DirectionGuidance(
+        timeline, tuple(b1), tuple(b2), (0.0, 0.0, 1.0), None if target is None else tuple(target)
+    )
+
+
+def _unit_key(ph, key: str, *default) -> np.ndarray:
+    """A phase's 3-vector key normalised (InputError naming it if it is zero); default: the
+    value when it is absent (None: required; none given: the key's own default)."""
+    v = np.asarray(ph.key(KEYS, f"phases.{key}", *default), float)
+    if not np.linalg.norm(v) >= 1e-9:
+        raise ph.fail(key, f"must be a non-zero vector, got {v.tolist()}")
+    return v / np.linalg.norm(v)
 
 
 def dT_knowledge_K(estimator_type: str, sensors: SensorConfig) -> float:

@@ -94,6 +94,13 @@ class EstimatedSensing:
         self._t_prev: float | None = None
         self.control_history: list = []  # (t, q the controller saw, q true) with a filter
 
+    def set_environment(self, params) -> None:
+        """This moment's model parameters (in orbit) for the estimator and the control
+        filter, which predict with the model."""
+        self.est.set_environment(params)
+        if self.control_filter is not None:
+            self.control_filter._p = params.to_vector()
+
     def observe(self, t_s: float, x_true: np.ndarray, u_applied=None) -> np.ndarray:
         """Measurements due by t_s into the estimator; the state the controller acts on."""
         meas = self.suite.sample(t_s, x_true)
@@ -139,6 +146,14 @@ def make_sensing(sc):
         return ref.q if ref.track_attitude else None
 
     sun = getattr(sc.disturbances, "sun_I", None)
+    orbit = getattr(sc, "orbit", None)
+    if orbit is not None:  # in orbit the Sun moves (and, behind the Earth, blinds nothing)
+        tl = orbit.timeline
+
+        def sun(t_s: float):
+            k = tl.index(t_s)
+            return tl.sun_I[k] if tl.lit[k] > 0 else None
+
     suite = SensorSuite(sc.sensors, lay, plant_seq, sun_I=sun, target=target)
     # the filter starts from a guess drawn from its own initial covariance, not from the truth
     d = np.random.default_rng(init_seq).normal(size=3) * sc.estimator.initial_attitude_sigma_rad

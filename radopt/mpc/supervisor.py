@@ -59,6 +59,12 @@ class CommandSupervisor:
         if self.backup is not None:
             self.backup.set_failed(self.failed)
 
+    def set_environment(self, params) -> None:
+        """Give both controllers the model parameters of this moment of the orbit."""
+        self.controller.set_environment(params)
+        if self.backup is not None:
+            self.backup.set_environment(params)
+
     def step(self, meas: np.ndarray, t_s: float, ref: Reference, n_u: int) -> Command:
         """Command for the next interval from the measurement at t_s."""
         k, self._k = self._k, self._k + 1

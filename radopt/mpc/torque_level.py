@@ -15,7 +15,12 @@ import scipy.linalg as sla
 
 from radopt.allocation import make_allocator, problem_from_spacecraft
 from radopt.allocation.attainable import attainable_set
-from radopt.dynamics.disturbances import srp_force_torque_body
+from radopt.dynamics.disturbances import (
+    aero_force_torque_body,
+    gravity_gradient_torque_body,
+    magnetic_torque_body,
+    srp_force_torque_body,
+)
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
 from radopt.dynamics.quaternion import inertial_to_body, quat_multiply
@@ -128,6 +133,29 @@ class _TorqueLevelBase(Controller):
         )
         return np.asarray(T, dtype=float)
 
+    def model_disturbance_torque(self, q: np.ndarray) -> np.ndarray:
+        """Every disturbance torque the model predicts at attitude q, N m: SRP, and in orbit
+        the gravity gradient, drag and the known dipole's (radopt.dynamics.disturbances)."""
+        p, m = self.params, self.model
+        tau = self.srp_torque(q)
+        if p.gravity_gradient_gain_per_s2:
+            tau = tau + gravity_gradient_torque_body(
+                self.J, inertial_to_body(q, p.nadir_I), p.gravity_gradient_gain_per_s2
+            )
+        if m.aero and p.aero_pressure_N_per_m2:
+            _, T = aero_force_torque_body(
+                inertial_to_body(q, p.wind_I),
+                self.sc.dimensions_m,
+                self.sc.surface.cp_offset_m - self.sc.com_offset_m,
+                p.aero_pressure_N_per_m2,
+            )
+            tau = tau + np.asarray(T, dtype=float)
+        if m.magnetic and np.any(p.residual_dipole_Am2):
+            tau = tau + magnetic_torque_body(
+                p.residual_dipole_Am2, inertial_to_body(q, p.magnetic_field_I_T)
+            )
+        return np.asarray(tau, dtype=float)
+
     def _finish(self, tau_cmd, x_meas, t0, extra_info, plan=None) -> StepResult:
         lay = self.model.layout
         if self.alloc is None:  # every pair failed: zero current, reported as saturated
@@ -155,13 +183,16 @@ class _TorqueLevelBase(Controller):
         lay = self.model.layout
         q, w = lay.quaternion(x_meas), lay.rate_radps(x_meas)
         tau_act = self.B @ lay.dT_K(x_meas)
-        d_srp = self.srp_torque(q)
+        d_srp = self.model_disturbance_torque(q)
         d_res = self.obs.update(w, tau_act + d_srp)
         if ref.track_attitude:
             e = attitude_error_vector(q, ref.q)
         else:
             e = spin_axis_error_vector(q, ref.q, ref.w_radps)
-        return e, w - ref.w_radps, d_srp + d_res
+        # a reference turning at w_ref needs w_ref x J w_ref to keep turning: fed forward
+        # (as a disturbance to cancel, with the sign of one)
+        d_ff = -ref.feedforward_torque_Nm(self.J)
+        return e, w - ref.w_radps, d_srp + d_res + d_ff
 
 
 class PDController(_TorqueLevelBase):

@@ -22,6 +22,7 @@ from radopt.scenario import (
     Disturbances,
     open_problem,
     read_disturbances,
+    require_no_orbit,
     resolve_spacecraft,
 )
 from radopt.settings import (
@@ -376,6 +377,7 @@ def load_ocp(path: str | Path) -> OcpProblem:
     sc = resolve_spacecraft(pr, path.parent)
     actuator = pr.key(KEYS, "problem.actuator")
     dist = read_disturbances(root)
+    require_no_orbit(root, dist)
     model = AttitudeModel(sc, actuator=actuator, controls="pair", srp=dist.srp)
     params = dist.params_at(model.nominal_params(), 0.0)
     mv = root.sub("maneuver")
