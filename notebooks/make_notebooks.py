@@ -795,8 +795,10 @@ def orbit() -> list:
         md(
             "## The eclipse against its closed form\n\n"
             "With the Sun in the orbit plane the Earth's cylinder of shadow takes asin(R_E / r) "
-            "/ pi of the orbit; the conical umbra is a little shorter, the penumbra a few "
-            "seconds at each end."
+            "/ pi of the orbit. Its edge lies in the middle of the penumbra (8.4 s at 500 km: "
+            "the Sun's disc, 2a = 9.3 mrad, crossed at the orbit rate), so an eclipse counted "
+            "from the first sample not wholly lit to the first wholly lit again lasts the "
+            "cylinder's time plus one penumbra."
         ),
         code(
             "r = 6378.137e3 + 500e3\n"
@@ -804,9 +806,10 @@ def orbit() -> list:
             "print(f'cylinder closed form {closed:.4f} of an orbit = {closed * 5677:.0f} s')\n"
             "for a, b in env['eclipses_s']:\n"
             "    print(f'eclipse {a:7.1f} .. {b:7.1f} s: {b - a:6.1f} s')\n"
-            "# Key numbers: a whole eclipse lasts the closed form's time within 0.5 %\n"
+            "# Key numbers: a whole eclipse lasts the closed form's time + 8.4 s within 0.5 %\n"
             "whole = [b - a for a, b in env['eclipses_s'] if 0 < a and b < run.t_s[-1]]\n"
-            "assert all(abs(d - closed * 5677) < 0.005 * closed * 5677 for d in whole)\n"
+            "want = closed * 5677 + 8.4\n"
+            "assert all(abs(d - want) < 0.005 * want for d in whole)\n"
             "assert duration < 2000 or len(whole) == 1"
         ),
         md(

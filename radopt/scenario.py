@@ -13,7 +13,12 @@ from radopt.dynamics.disturbances import gravity_gradient_gain_per_s2, nadir_ine
 from radopt.dynamics.orbit_disturbances import OrbitDisturbances
 from radopt.dynamics.params import ModelParams
 from radopt.dynamics.quaternion import check_unit_quaternion
-from radopt.environment.settings import EnvironmentSettings, OrbitSettings
+from radopt.environment.settings import (
+    EnvironmentSettings,
+    OrbitSettings,
+    environment_key_unused,
+    orbit_key_unused,
+)
 from radopt.environment.timeline import build_timeline, sample_times
 from radopt.errors import InputError
 from radopt.physics.constants import SOLAR_PRESSURE_1AU_N_PER_M2
@@ -105,7 +110,8 @@ class Disturbances(Settings):
     )
     srp_pressure_N_per_m2: float = setting(
         SOLAR_PRESSURE_1AU_N_PER_M2,
-        "solar radiation pressure (4.56e-6 at 1 AU)",
+        "solar radiation pressure (4.56e-6 at 1 AU); with an [orbit]: at 1 AU, scaled by the "
+        "lit share of the Sun's disc / d^2",
         "N/m^2",
         lo=0.0,
         hi=1e-3,
@@ -243,7 +249,23 @@ def read_orbit(
         if root.has("environment"):
             raise root.fail("environment", "needs an [orbit] table (the environment of what?)")
         return None
-    orbit = OrbitSettings.read(root.sub("orbit"))
+    ot = root.sub("orbit")
+    orbit = OrbitSettings.read(ot)
+    for key in sorted(ot.data):
+        why = orbit_key_unused(key, orbit)
+        if why:
+            raise ot.fail(key, why)
+    et = root.sub("environment", required=False)
+    for key in sorted(et.data):
+        why = environment_key_unused(
+            key,
+            env,
+            earth=orbit.type != "heliocentric",
+            aero=dist.aero,
+            magnetic=dist.magnetic,
+        )
+        if why:
+            raise et.fail(key, why)
     if d.has("altitude_m"):
         raise d.fail("altitude_m", "is not read with an [orbit] (the orbit sets the altitude)")
     if orbit.type != "heliocentric" and d.has("sun_I"):

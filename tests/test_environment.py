@@ -18,9 +18,9 @@ from radopt.environment.atmosphere import (
 )
 from radopt.environment.ephemeris import AU_M, ecliptic_longitude_deg, sun_position_eci_m
 from radopt.environment.frames import (
-    earth_rotation_angle_rad,
     ecef_to_geodetic,
     geodetic_to_ecef,
+    gmst_rad,
     julian_date,
     parse_epoch_utc,
 )
@@ -124,7 +124,7 @@ def test_j2_turns_the_node_at_the_secular_rate_and_sun_synchronous_at_97_4_deg()
     r0, v0 = elements_to_state(R500, 0.0, i, 0.0, 0.0, 0.0)
     day = 86400.0
     s = propagate_j2(r0, v0, [0.0, day])
-    # osculating elements wobble at twice the orbit rate: average a few samples around a day
+    # the osculating node wobbles about its secular drift by under 0.03 deg at 500 km
     drift = state_to_elements(s.r_m[1], s.v_mps[1])["raan_rad"]
     assert math.degrees(drift) == pytest.approx(math.degrees(rate) * day, abs=0.03)
     two_body = propagate_j2(r0, v0, [0.0, day], j2=0.0)
@@ -160,14 +160,17 @@ def test_sun_ephemeris_at_the_2027_equinox_and_june_solstice():
     assert np.linalg.norm(jan) / AU_M == pytest.approx(0.9833, abs=2e-4)
 
 
-def test_earth_rotation_angle_turns_once_a_sidereal_day():
+def test_gmst_by_the_published_examples():
+    """GMST at J2000.0 is 280.46061837 deg (Meeus eq. 12.4's constant); on 1992 August 20,
+    12:14 UT1 it is 152.578787886 deg (Vallado 2013, example 3-5); it turns once a sidereal
+    day (86164.0905 s)."""
+    assert math.degrees(gmst_rad(2451545.0)) == pytest.approx(280.46061837, abs=1e-8)
+    t = datetime(1992, 8, 20, 12, 14, tzinfo=UTC)
+    assert math.degrees(gmst_rad(julian_date(t, 0.0))) == pytest.approx(152.578787886, abs=1e-6)
     jd0 = 2461000.25
-    sidereal_day_s = 86400.0 / 1.00273781191135448
-    a = earth_rotation_angle_rad(np.array([jd0, jd0 + sidereal_day_s / 86400.0]))
+    a = gmst_rad(np.array([jd0, jd0 + 86164.0905 / 86400.0]))
     # to the float JD's resolution (4e-5 s of 2.46e6 days: 3e-9 rad)
-    assert (a[1] - a[0] + math.pi) % (2 * math.pi) - math.pi == pytest.approx(0.0, abs=1e-8)
-    # at J2000.0 the angle is 2 pi x 0.7790572732640 (IERS 2010 eq. 5.15)
-    assert earth_rotation_angle_rad(2451545.0) == pytest.approx(2 * math.pi * 0.779057273264)
+    assert (a[1] - a[0] + math.pi) % (2 * math.pi) - math.pi == pytest.approx(0.0, abs=1e-7)
 
 
 def test_geodetic_round_trip_at_the_equator_pole_and_between():
@@ -288,6 +291,26 @@ def test_aero_torque_by_hand(model):
     np.testing.assert_allclose(diff, np.cross(delta, F), atol=1e-22)
 
 
+def test_aero_torque_in_an_oblique_wind_by_hand(model):
+    """Wind w = (1, 1, 0) / sqrt(2): the +x and +y facets face it (cos 45 each), the -x and
+    -y facets do not. F_i = -q A_i cos45 w at the centres c_+x = (a/2, 0, 0) and c_+y = (0,
+    b/2, 0): tau = sum (c_i + delta) x F_i, whose z part c x w / sqrt(2) does not cancel."""
+    sc = model.sc
+    a, b, c = sc.dimensions_m
+    q = 1e-5
+    w = np.array([1.0, 1.0, 0.0]) / math.sqrt(2)
+    y = _torques(model, wind_I=w, aero_pressure_N_per_m2=q)
+    delta = sc.surface.cp_offset_m - sc.com_offset_m
+    cos45 = math.sqrt(0.5)
+    F_x = -q * (b * c) * cos45 * w
+    F_y = -q * (a * c) * cos45 * w
+    want = np.cross(np.array([a / 2, 0, 0]) + delta, F_x) + np.cross(
+        np.array([0, b / 2, 0]) + delta, F_y
+    )
+    np.testing.assert_allclose(y["aero_torque_Nm"], want, rtol=1e-12, atol=1e-22)
+    assert abs(want[2]) > 1e-9  # the facets' own arms: wrong facets would change it
+
+
 def test_magnetic_torque_by_hand(model):
     """m x B with m = (0, 0, 5 mA m^2) and B = (30, 0, -20) uT: (0 x -20e-6 - 5e-3 x 0,
     5e-3 x 30e-6 - 0, 0) = (0, 1.5e-7, 0) N m; a zero dipole gives none."""
@@ -391,6 +414,13 @@ def test_ground_target_reference_has_the_rate_and_acceleration_of_its_attitude()
     R = np.asarray(rotation_matrix_body_to_inertial(ref.q), float)
     los = g.target_I(575.0) - g._state(575.0)[0]
     assert R[:, 2] @ (los / np.linalg.norm(los)) == pytest.approx(1.0, abs=1e-12)
+    # independently of the quaternion route: skew(w) = R' dR/dt from the rotation matrices
+    Rm = np.asarray(rotation_matrix_body_to_inertial(g.attitude(575.0 - 0.05)), float)
+    Rp = np.asarray(rotation_matrix_body_to_inertial(g.attitude(575.0 + 0.05)), float)
+    W = R.T @ (Rp - Rm) / 0.1
+    np.testing.assert_allclose(W, -W.T, atol=1e-9)
+    w_mat = np.array([W[2, 1], W[0, 2], W[1, 0]])
+    np.testing.assert_allclose(ref.w_radps, w_mat, rtol=2e-3, atol=1e-9)
     w_fd = _rate_between(g.attitude(574.0), g.attitude(576.0), 2.0)
     np.testing.assert_allclose(ref.w_radps, w_fd, rtol=1e-3, atol=1e-9)
     dw_fd = (g.at(575.25).w_radps - g.at(574.75).w_radps) / 0.5
@@ -456,6 +486,24 @@ def test_housing_equilibrium_in_sunlight_and_in_shade_by_hand():
     assert h.absorbed_W(np.eye(3), np.array([1.0, 0, 0]), 0.5, 2.0, np.zeros(3))[0] == (
         pytest.approx(q[0] / 8)
     )
+
+
+@pytest.mark.parametrize(
+    ("C", "G", "dt"), [(1.0, 0.2, 10.0), (150.0, 100.0, 10.0), (5.0, 100.0, 1.0)]
+)
+def test_housing_steps_are_stable_at_the_ends_of_the_declared_ranges(C, G, dt):
+    """The smallest heat capacity and the largest conductance the keys allow give time
+    constants under a second: the step must settle, not oscillate or overflow."""
+    from radopt.environment.housing import HousingModel
+
+    h = HousingModel(np.array([[1.0, 0, 0]]), np.array([0.034]), 293.15,
+                     heat_capacity_J_per_K=C, conductance_W_per_K=G)  # fmt: skip
+    q = np.array([13.94])
+    T = np.array([293.15])
+    for _ in range(500):
+        T = h.step(T, q, dt)
+        assert np.all(np.isfinite(T)) and 250.0 < T[0] < 350.0
+    np.testing.assert_allclose(T, h.equilibrium_K(q), atol=1e-6)
 
 
 def test_housing_sees_the_earths_infrared_and_albedo_by_hand():

@@ -80,7 +80,15 @@ def test_switching_a_torque_off_removes_it_and_nothing_else():
     other three are the same at the first sample (the same attitude and environment)."""
     on = load_scenario("leo_nadir", duration_s=2.0, estimator="truth")
     off = load_scenario(
-        "leo_nadir", duration_s=2.0, estimator="truth", overrides={"disturbances.magnetic": False}
+        "leo_nadir",
+        duration_s=2.0,
+        estimator="truth",
+        # the field's model and the dipole act only through that torque: off, they go too
+        overrides={
+            "disturbances.magnetic": False,
+            "environment.magnetic": None,
+            "environment.residual_dipole_Am2": None,
+        },
     )
     r_on = run_closed_loop(on, "pd", progress=False).summary["environment"]
     r_off = run_closed_loop(off, "pd", progress=False).summary["environment"]
@@ -92,10 +100,10 @@ def test_switching_a_torque_off_removes_it_and_nothing_else():
 
 
 def test_a_ground_target_pass_needs_the_references_feedforward(monkeypatch):
-    """leo_target on the truth with the PD: the reference turns at up to 0.42 deg/s and
-    accelerates at 3e-5 rad/s^2, about 1.3e-6 N m on the 3U's 0.042 kg m^2. Without the
-    feedforward J dw + w x J w the PD lags by tau / (J wn^2) = 1.3e-6 / (0.042 x 0.0225) =
-    1.4e-3 rad (280 arcsec); with it the error is a fraction of that."""
+    """leo_target on the truth with the PD: the reference turns at up to 0.45 deg/s and
+    accelerates at up to 3.7e-5 rad/s^2, about 1.6e-6 N m on the 3U's 0.042 kg m^2. Without
+    the feedforward J dw + w x J w the PD lags by tau / (J wn^2) = 1.6e-6 / (0.042 x 0.0225)
+    = 1.7e-3 rad (350 arcsec) at the peak; with it the error is a fraction of that."""
     sc = load_scenario("leo_target", duration_s=400.0, estimator="truth")
     with_ff = run_closed_loop(sc, "pd", progress=False).summary
     monkeypatch.setattr(mpc_base.Reference, "feedforward_torque_Nm", lambda self, J: np.zeros(3))

@@ -10,6 +10,7 @@ import pytest
 
 from radopt.dynamics.quaternion import rotation_matrix_body_to_inertial
 from radopt.environment.orbit import MU_EARTH_M3_PER_S2, R_EARTH_M
+from radopt.errors import InputError
 from radopt.mpc.scenario import load_scenario
 
 
@@ -57,7 +58,7 @@ def test_raan_and_inclination_turn_the_plane():
 
 
 def test_j2_key_switches_the_oblate_earth():
-    """Two-body keeps |r| at a on a circular orbit (to 0.1 mm over 600 s); J2 moves it by
+    """Two-body keeps |r| at a on a circular orbit (to under 1 mm over 600 s); J2 moves it by
     kilometres (measured 1.9 km in 600 s: its short-period terms, J2 R_E^2 / a ~ 6 km)."""
     two = _load(600.0, **{"orbit.j2": False}).orbit.timeline
     assert np.ptp(np.linalg.norm(two.r_m, axis=1)) < 1e-3
@@ -66,9 +67,16 @@ def test_j2_key_switches_the_oblate_earth():
 
 
 def test_epoch_moves_the_sun_and_the_earth():
+    """At the June solstice the Sun is at +23.4 deg; an hour's offset turns the Earth under
+    the orbit by 360.98564736629 / 24 = 15.041 deg (the orbit is inertial)."""
     a, b = _tl(), _tl(**{"orbit.epoch_utc": "2027-06-21T14:11:00Z"})
     dec = math.degrees(math.asin(b.sun_I[0][2]))
     assert abs(math.degrees(math.asin(a.sun_I[0][2]))) < 0.1 and dec == pytest.approx(23.4, abs=0.1)
+    later = _tl(**{"orbit.epoch_offset_s": 3600.0})
+    np.testing.assert_allclose(later.r_m, a.r_m, atol=1e-6)
+    turn = math.degrees(later.gmst_rad[0] - a.gmst_rad[0]) % 360.0
+    assert turn == pytest.approx(15.041, abs=1e-3)
+    assert math.degrees(a.lon_rad[0] - later.lon_rad[0]) % 360.0 == pytest.approx(15.041, abs=1e-3)
 
 
 def test_tle_orbit_flies():
@@ -98,7 +106,21 @@ def test_tle_orbit_flies():
     ],
 )
 def test_environment_model_choices(key, value, check):
-    assert check(_tl(**{key: value}, **{"orbit.true_anomaly_deg": 160.0}))
+    # from 110 deg past the node the run crosses the shadow's edge (entry at 111.5 deg)
+    edits = {key: value, "orbit.true_anomaly_deg": 110.0}
+    if value == "none" and key == "environment.magnetic":
+        edits["environment.residual_dipole_Am2"] = None  # no field: the dipole is not read
+    assert check(_tl(**edits))
+
+
+def test_the_shadow_crossing_is_partial_only_in_the_conical_model():
+    """Across the edge the cone has a penumbra (part of the disc seen); the cylinder has none,
+    and both see the full Sun before and none after."""
+    cone = _tl(**{"orbit.true_anomaly_deg": 110.0})
+    cyl = _tl(**{"orbit.true_anomaly_deg": 110.0, "environment.shadow": "cylindrical"})
+    assert cone.lit[0] == cyl.lit[0] == 1.0 and cone.lit[-1] == cyl.lit[-1] == 0.0
+    assert np.any((cone.lit > 0) & (cone.lit < 1))
+    assert set(np.unique(cyl.lit)) == {0.0, 1.0}
 
 
 def test_exponential_and_dipole_models_are_what_their_functions_give():
@@ -108,7 +130,7 @@ def test_exponential_and_dipole_models_are_what_their_functions_give():
 
     tl = _tl(**{"environment.atmosphere": "exponential", "environment.magnetic": "dipole"})
     np.testing.assert_allclose(tl.density_kg_per_m3, exponential_density_kg_per_m3(tl.h_m))
-    want = ecef_to_eci(dipole_field_ecef_T(eci_to_ecef(tl.r_m, tl.era_rad)), tl.era_rad)
+    want = ecef_to_eci(dipole_field_ecef_T(eci_to_ecef(tl.r_m, tl.gmst_rad)), tl.gmst_rad)
     np.testing.assert_allclose(tl.field_I_T, want, rtol=1e-12)
 
 
@@ -123,6 +145,48 @@ def test_solar_activity_and_drag_coefficient_scale_the_drag():
     assert hot.plant_params_at(0.0).aero_pressure_N_per_m2 > 2 * q0
     storm = _load(**{"environment.ap": 200.0})
     assert storm.plant_params_at(0.0).aero_pressure_N_per_m2 > 1.2 * q0
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        ({"orbit.sun_distance_au": 1.0}, r"orbit\.sun_distance_au: is not read by an orbit of"),
+        ({"environment.housing": "none", "environment.albedo": 0.3}, r"albedo: is a housing"),
+        (
+            {"environment.atmosphere": "exponential", "environment.ap": 4.0},
+            r"environment\.ap: is an NRLMSIS input",
+        ),
+        ({"disturbances.aero": False, "environment.density_scale": 2.0}, r"density_scale: acts"),
+        (
+            {"environment.magnetic": "none"},
+            r"environment\.residual_dipole_Am2: is not read with magnetic = 'none'",
+        ),
+        (
+            {"orbit.epoch_utc": "2048-06-01T00:00:00Z", "orbit.epoch_offset_s": 1e8},
+            r"orbit\.epoch_offset_s: the run would start at 2051",
+        ),
+        ({"orbit.epoch_utc": "2051-01-01T00:00:00Z"}, r"outside 1950-2049"),
+    ],
+)
+def test_keys_that_would_do_nothing_are_errors(edit, match):
+    with pytest.raises(InputError, match=match):
+        _load(**edit)
+
+
+def test_later_holds_after_an_on_reference_start_hold_that_start():
+    """on_reference starts on the nadir attitude; a hold phase after it holds that attitude
+    (not the identity the file no longer gives)."""
+    sc = _load(**{"phases": [{"type": "nadir"}, {"type": "hold", "t_s": 2.0}]})
+    np.testing.assert_allclose(sc.reference_at(5.0).q, sc.x0[:4], atol=1e-15)
+
+
+def test_the_dense_and_ipopt_nmpcs_refuse_a_moving_reference():
+    from radopt.mpc.runner import make_controller
+
+    sc = _load()
+    for name in ("full-dense", "full-ipopt"):
+        with pytest.raises(InputError, match=rf"the {name} controller tracks fixed references"):
+            make_controller(sc, name)
 
 
 def test_residual_dipole_reaches_the_plant_not_the_model():

@@ -13,7 +13,12 @@ from __future__ import annotations
 from functools import lru_cache
 from typing import TYPE_CHECKING
 
-from radopt.environment.settings import EnvironmentSettings, OrbitSettings
+from radopt.environment.settings import (
+    EnvironmentSettings,
+    OrbitSettings,
+    environment_key_unused,
+    orbit_key_unused,
+)
 from radopt.errors import InputError
 from radopt.mpc.registry import readers_of
 from radopt.mpc.scenario import load_scenario, settings_tables
@@ -105,47 +110,35 @@ def _unused_world_key(key: str, sc, truth: bool) -> str | None:
 
 
 def _unused_orbit_key(key: str, orbit) -> str | None:
-    """Why a dispersed [orbit] / [environment] key cannot act (None: it acts)."""
+    """Why a dispersed [orbit] / [environment] key cannot act (None: it acts): the scenario
+    file's own rules (radopt.environment.settings), and an anomaly or size the orbit does
+    not give (it gives the other of the pair)."""
     if orbit is None:
         return "the scenario has no [orbit]"
-    o, name = orbit.orbit_settings, key.split(".", 1)[1]
-    elements = (
-        "altitude_km",
-        "semi_major_axis_km",
-        "eccentricity",
-        "inclination_deg",
-        "raan_deg",
-        "arg_perigee_deg",
-        "true_anomaly_deg",
-        "arg_latitude_deg",
-    )
-    if key.startswith("orbit."):
-        if name in elements and o.type != "elements":
-            return f"the orbit is of type {o.type!r}, not elements"
-        if name == "sun_distance_au" and o.type != "heliocentric":
-            return f"the orbit is of type {o.type!r}; the ephemeris sets the Sun's distance"
-        for pair in (
-            ("altitude_km", "semi_major_axis_km"),
-            ("true_anomaly_deg", "arg_latitude_deg"),
-        ):
-            if name in pair and o.type == "elements":
-                given = pair[0] if o.toml_value(pair[0]) is not None else pair[1]
-                if name != given and o.toml_value(name) is None:
-                    return f"the orbit gives {given} (disperse that)"
+    table, name = key.split(".", 1)
+    o = orbit.orbit_settings
+    if table == "orbit":
+        why = orbit_key_unused(name, o)
+        if why:
+            return why
+        pairs = {
+            "semi_major_axis_km": "altitude_km",
+            "altitude_km": "semi_major_axis_km",
+            "arg_latitude_deg": "true_anomaly_deg",
+        }
+        other = pairs.get(name)
+        if other is not None and o.toml_value(name) is None:
+            return f"the orbit gives {other}, not {name} (disperse that)"
+        if name == "true_anomaly_deg" and o.toml_value("arg_latitude_deg") is not None:
+            return "the orbit gives arg_latitude_deg, not true_anomaly_deg (disperse that)"
         return None
-    e = orbit.environment_settings
-    if not orbit.timeline.earth:
-        return "a heliocentric orbit has no atmosphere or field"
-    if name == "residual_dipole_Am2" and not orbit.magnetic:
-        return "the magnetic torque is off (disturbances.magnetic = false)"
-    if name in ("density_scale", "drag_coefficient", "f107_sfu", "f107a_sfu", "ap"):
-        if not orbit.aero:
-            return "the aerodynamic torque is off (disturbances.aero = false)"
-        if e.atmosphere == "none" or (
-            e.atmosphere == "exponential" and name in ("f107_sfu", "f107a_sfu", "ap")
-        ):
-            return f"the atmosphere model {e.atmosphere!r} does not read it"
-    return None
+    return environment_key_unused(
+        name,
+        orbit.environment_settings,
+        earth=orbit.timeline.earth,
+        aero=orbit.aero,
+        magnetic=orbit.magnetic,
+    )
 
 
 def check_dispersions(spec: CampaignSpec) -> None:

@@ -9,6 +9,7 @@ the residual dipole. Each torque is switched on or off by the scenario ([disturb
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -67,6 +68,11 @@ class OrbitDisturbances:
             magnetic_field_I_T=tl.field_I_T[k] if self.magnetic else np.zeros(3),
             residual_dipole_Am2=np.asarray(self.residual_dipole_Am2, float),
         )
+
+    @cached_property
+    def known(self) -> OrbitDisturbances:
+        """as_known_to_the_model(), made once."""
+        return self.as_known_to_the_model()
 
     def as_known_to_the_model(self) -> OrbitDisturbances:
         """What the flight software's copy of the models knows: the orbit, the Sun and the

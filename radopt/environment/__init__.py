@@ -1,9 +1,9 @@
 """The environment a spacecraft meets in orbit: the orbit, the Sun, the Earth's shadow, the
 upper atmosphere and the geomagnetic field, sampled along a run (``build_timeline``).
 
-Frames: ECI is the Earth-centred inertial frame of the run (mean equator and equinox; at the
-accuracy of these models J2000, GCRF and SGP4's TEME are not told apart); ECEF turns from it
-by the Earth rotation angle. SI inside. Models, sources and limits: docs/environment.md.
+Frames: ECI is the Earth-centred inertial frame of the run, the mean equator and equinox of
+date (SGP4's TEME to within the equation of the equinoxes, under 1.2 arcmin); ECEF turns from
+it by GMST. SI inside. Models, sources and limits: docs/environment.md.
 Names are imported on first use (the propagator loads SciPy).
 """
 

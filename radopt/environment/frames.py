@@ -1,10 +1,11 @@
 """Time scales and Earth frames at the accuracy the attitude environment needs.
 
-UTC stands in for UT1 and TT (their differences, under 1 s and about 69 s, move the Sun by
-under 0.001 deg and the Earth by under 0.02 deg: docs/environment.md). The Earth rotation angle
-is the IERS 2010 one (Petit & Luzum, IERS Technical Note 36, eq. 5.15); precession, nutation
-and polar motion are left out (under 0.4 deg from J2000 over 2000-2050, the same in every
-frame the run uses, so attitude errors are not affected).
+ECI is the mean equator and equinox of date: the frame of the Sun's low-precision formulae
+and (to the equation of the equinoxes, under 1.2 arcmin) of SGP4's TEME. ECEF turns from it by
+the Greenwich mean sidereal time (IAU 1982, Vallado eq. 3-47 / Meeus eq. 12.4); nutation and
+polar motion are left out. UTC stands in for UT1 and TT (their differences, under 1 s and
+about 69 s, turn the Earth by under 4 arcsec and move the Sun by under 0.001 deg:
+docs/environment.md).
 """
 
 from __future__ import annotations
@@ -25,9 +26,6 @@ SECONDS_PER_DAY = 86400.0
 
 OMEGA_EARTH_RADPS = 7.292115e-5
 """The Earth's rotation rate, rad/s (WGS 84)."""
-
-ERA_RATE_RADPS = 2.0 * np.pi * 1.00273781191135448 / SECONDS_PER_DAY
-"""The Earth rotation angle's rate, rad/s (IERS 2010 eq. 5.15: 7.2921151e-5)."""
 
 WGS84_A_M = 6_378_137.0
 """WGS 84 equatorial radius, m."""
@@ -53,9 +51,9 @@ def parse_epoch_utc(text: str, what: str = "orbit.epoch_utc") -> datetime:
     if t.tzinfo is None:
         raise InputError(f"{what}: give the time zone (UTC: a trailing Z), got {text!r}")
     t = t.astimezone(UTC)
-    if not 1950 <= t.year <= 2100:
+    if not 1950 <= t.year < 2050:
         raise InputError(
-            f"{what}: {text!r} is outside 1950-2100, where the Sun ephemeris holds (0.01 deg)"
+            f"{what}: {text!r} is outside 1950-2049, where the Sun ephemeris holds (0.01 deg)"
         )
     return t
 
@@ -65,19 +63,26 @@ def julian_date(epoch: datetime, t_s) -> np.ndarray:
     return UNIX_EPOCH_JD + (epoch.timestamp() + np.asarray(t_s, dtype=float)) / SECONDS_PER_DAY
 
 
-def earth_rotation_angle_rad(jd) -> np.ndarray:
-    """Earth rotation angle, rad in [0, 2 pi): 2 pi (0.7790572732640 + 1.00273781191135448
-    (JD - 2451545.0)) (IERS Conventions 2010, eq. 5.15; UT1 ~ UTC)."""
+GMST_RATE_RADPS = np.radians(360.98564736629) / SECONDS_PER_DAY
+"""The rate of GMST, rad/s (7.2921159e-5: one turn a sidereal day)."""
+
+
+def gmst_rad(jd) -> np.ndarray:
+    """Greenwich mean sidereal time, rad in [0, 2 pi): 280.46061837 + 360.98564736629 d +
+    0.000387933 T^2 - T^3 / 38710000 deg, d = JD - 2451545.0, T = d / 36525 (IAU 1982;
+    Meeus, *Astronomical Algorithms*, eq. 12.4; UT1 ~ UTC)."""
     d = np.asarray(jd, dtype=float) - J2000_JD
-    # split the whole days off first: the fraction keeps its digits
-    frac = 0.7790572732640 + 0.00273781191135448 * d + np.mod(d, 1.0)
-    return 2.0 * np.pi * np.mod(frac, 1.0)
+    T = d / 36525.0
+    # the whole days' turns first: 360.98564736629 d = 360 d + 0.98564736629 d
+    deg = 280.46061837 + 0.98564736629 * d + 360.0 * np.mod(d, 1.0)
+    deg = deg + 0.000387933 * T**2 - T**3 / 38710000.0
+    return np.radians(np.mod(deg, 360.0))
 
 
-def eci_to_ecef(r_eci, era_rad) -> np.ndarray:
-    """Rotate vectors (..., 3) from ECI to ECEF by the Earth rotation angle (..., ) about z."""
+def eci_to_ecef(r_eci, angle_rad) -> np.ndarray:
+    """Rotate vectors (..., 3) from ECI to ECEF by the Earth's angle (GMST, (..., )) about z."""
     r = np.asarray(r_eci, dtype=float)
-    c, s = np.cos(era_rad), np.sin(era_rad)
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
     out = np.empty_like(r)
     out[..., 0] = c * r[..., 0] + s * r[..., 1]
     out[..., 1] = -s * r[..., 0] + c * r[..., 1]
@@ -85,9 +90,9 @@ def eci_to_ecef(r_eci, era_rad) -> np.ndarray:
     return out
 
 
-def ecef_to_eci(r_ecef, era_rad) -> np.ndarray:
+def ecef_to_eci(r_ecef, angle_rad) -> np.ndarray:
     """The inverse of eci_to_ecef."""
-    return eci_to_ecef(r_ecef, -np.asarray(era_rad, dtype=float))
+    return eci_to_ecef(r_ecef, -np.asarray(angle_rad, dtype=float))
 
 
 def ecef_to_geodetic(r_ecef) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -12,9 +12,10 @@ S = 1367 W/m^2 / d^2 (the SRP model's solar constant), q_IR = 237 W/m^2 and a = 
 Earth's mean outgoing infrared and albedo (Gilmore table 2.3), F = max(0, n . o) (R_E / r)^2
 the view factor of a plate to the Earth's disc (exact while the plate sees the whole disc;
 it misses the limb's share for plates nearly edge-on), lit_sub: the albedo only from a sunlit
-sub-satellite point. Integrated explicitly per control interval in steps of at most 10 s
-(the time constants are hundreds of seconds). The housing's temperature is the face's vanes'
-sink: it moves their TED's heat rejection and, through the sealed chamber, the gas.
+sub-satellite point. Stepped per control interval in steps of at most 10 s, each the exact
+solution of the balance linearised at its start (stable whatever the time constant). The
+housing's temperature is the face's vanes' sink: it moves their TEDs' heat rejection and,
+through the sealed chamber, the gas.
 """
 
 from __future__ import annotations
@@ -75,12 +76,20 @@ class HousingModel:
         return (absorbed_W - emitted - conducted) / self.heat_capacity_J_per_K
 
     def step(self, T_K: np.ndarray, absorbed_W: np.ndarray, dt_s: float) -> np.ndarray:
-        """T after dt_s with the absorbed heat held (explicit steps of <= 10 s)."""
+        """T after dt_s with the absorbed heat held: steps of <= 10 s, each the exact
+        solution of the balance linearised at its start, T + f / lam (1 - exp(-lam h)) with
+        lam = (4 e sigma A T^3 + G) / C (stable at any step: it never overshoots the
+        linearised equilibrium)."""
         n = max(1, int(np.ceil(dt_s / SUBSTEP_MAX_S - 1e-9)))
         h = dt_s / n
         T = np.asarray(T_K, float).copy()
         for _ in range(n):
-            T = T + h * self.rate_K_per_s(T, absorbed_W)
+            f = self.rate_K_per_s(T, absorbed_W)
+            lam = (
+                4.0 * self.emissivity * STEFAN_BOLTZMANN * self.areas_m2 * T**3
+                + self.conductance_W_per_K
+            ) / self.heat_capacity_J_per_K
+            T = T + f * (-np.expm1(-lam * h)) / lam
         return T
 
     def equilibrium_K(self, absorbed_W: np.ndarray) -> np.ndarray:

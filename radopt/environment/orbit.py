@@ -131,6 +131,16 @@ def propagate_j2(r0_m, v0_mps, t_s, j2: float = J2_EARTH) -> OrbitSamples:
     return OrbitSamples(t, Y[:, :3].copy(), Y[:, 3:].copy())
 
 
+_SGP4_ERRORS = {
+    1: "mean eccentricity out of range",
+    2: "mean motion below zero",
+    3: "perturbed eccentricity out of range",
+    4: "semi-latus rectum below zero",
+    6: "the orbit has decayed",
+}
+"""SGP4's error codes (Vallado et al. 2006; the sgp4 package's documentation)."""
+
+
 def tle_satrec(line1: str, line2: str, what: str = "orbit"):
     """An sgp4 Satrec of a two-line element set (InputError naming the keys if it is bad)."""
     from sgp4.api import Satrec
@@ -143,7 +153,10 @@ def tle_satrec(line1: str, line2: str, what: str = "orbit"):
             )
     sat = Satrec.twoline2rv(line1, line2)
     if sat.error:
-        raise InputError(f"{what}: the TLE does not initialise SGP4 (error {sat.error})")
+        raise InputError(
+            f"{what}.tle_line1: the TLE (tle_line1, tle_line2) does not initialise SGP4 "
+            f"(SGP4 error {sat.error}: {_SGP4_ERRORS.get(sat.error, 'unknown')})"
+        )
     return sat
 
 
@@ -162,6 +175,10 @@ def propagate_sgp4(sat, jd) -> OrbitSamples:
     err, r_km, v_kmps = sat.sgp4_array(whole, jd - whole)
     if np.any(err):
         k = int(np.argmax(err != 0))
-        raise InputError(f"orbit: SGP4 fails {k}-th sample on (error {int(err[k])}: decayed?)")
+        e = int(err[k])
+        raise InputError(
+            f"orbit.tle_line1: SGP4 cannot propagate the TLE {(jd[k] - jd[0]) * 86400:g} s into "
+            f"the run (SGP4 error {e}: {_SGP4_ERRORS.get(e, 'unknown')})"
+        )
     t = (jd - jd[0]) * 86400.0
     return OrbitSamples(t, np.asarray(r_km) * 1e3, np.asarray(v_kmps) * 1e3)

@@ -177,6 +177,12 @@ class OrbitSettings(Settings):
             parse_epoch_utc(self.epoch_utc)
         if self.type == "tle":
             tle_satrec(self.tle_line1, self.tle_line2)
+        start = self.start()
+        if not 1950 <= start.year < 2050:
+            raise InputError(
+                f"orbit.epoch_offset_s: the run would start at {start.isoformat()}, outside "
+                f"1950-2049 where the Sun ephemeris holds"
+            )
 
     @property
     def a_m(self) -> float:
@@ -282,3 +288,64 @@ class EnvironmentSettings(Settings):
     albedo: float = setting(
         0.30, "the Earth's albedo (Gilmore 2002 table 2.3)", "1", lo=0.0, hi=1.0
     )
+
+
+ORBIT_READS = {
+    "elements": {
+        "type",
+        "epoch_utc",
+        "epoch_offset_s",
+        "altitude_km",
+        "semi_major_axis_km",
+        "eccentricity",
+        "inclination_deg",
+        "raan_deg",
+        "arg_perigee_deg",
+        "true_anomaly_deg",
+        "arg_latitude_deg",
+        "j2",
+    },
+    "tle": {"type", "epoch_utc", "epoch_offset_s", "tle_line1", "tle_line2"},
+    "heliocentric": {"type", "sun_distance_au"},
+}
+"""The [orbit] keys each orbit type reads (any other is an error, never ignored)."""
+
+_HOUSING_KEYS = {
+    "housing_heat_capacity_J_per_K",
+    "housing_absorptivity",
+    "housing_emissivity",
+    "housing_conductance_W_per_K",
+    "earth_ir_W_per_m2",
+    "albedo",
+}
+
+
+def orbit_key_unused(key: str, orbit: OrbitSettings) -> str | None:
+    """Why an [orbit] key does nothing in this orbit (None: it acts)."""
+    if key not in ORBIT_READS[orbit.type]:
+        return f"is not read by an orbit of type {orbit.type!r}"
+    return None
+
+
+def environment_key_unused(
+    key: str, env: EnvironmentSettings, *, earth: bool, aero: bool, magnetic: bool
+) -> str | None:
+    """Why an [environment] key does nothing (None: it acts): earth False in heliocentric
+    flight; aero and magnetic the [disturbances] switches. The atmosphere's and the field's
+    choices are reported (the density range) or act through their torque."""
+    if not earth:
+        return "is not read in a heliocentric orbit (no Earth: no shadow, air or field)"
+    if key in ("density_scale", "drag_coefficient", "f107_sfu", "f107a_sfu", "ap"):
+        if not aero:
+            return "acts through the aerodynamic torque, which is off (disturbances.aero)"
+        if env.atmosphere == "none":
+            return "is not read with atmosphere = 'none'"
+        if key in ("f107_sfu", "f107a_sfu", "ap") and env.atmosphere != "nrlmsis":
+            return f"is an NRLMSIS input, not read by atmosphere = {env.atmosphere!r}"
+    if key in ("magnetic", "residual_dipole_Am2") and not magnetic:
+        return "acts through the magnetic torque, which is off (disturbances.magnetic)"
+    if key == "residual_dipole_Am2" and env.magnetic == "none":
+        return "is not read with magnetic = 'none' (no field to turn it)"
+    if key in _HOUSING_KEYS and env.housing != "lumped":
+        return "is a housing property, not read with housing = 'none'"
+    return None

@@ -17,12 +17,12 @@ from radopt.environment.atmosphere import (
 )
 from radopt.environment.ephemeris import AU_M, sun_position_eci_m
 from radopt.environment.frames import (
-    ERA_RATE_RADPS,
+    GMST_RATE_RADPS,
     OMEGA_EARTH_RADPS,
-    earth_rotation_angle_rad,
     ecef_to_eci,
     ecef_to_geodetic,
     eci_to_ecef,
+    gmst_rad,
     julian_date,
 )
 from radopt.environment.geomagnetic import dipole_field_ecef_T, igrf_field_ecef_T
@@ -62,7 +62,7 @@ class EnvironmentTimeline:
     lat_rad: np.ndarray
     lon_rad: np.ndarray
     h_m: np.ndarray
-    era_rad: np.ndarray | None = None  # the Earth rotation angle (ECI -> ECEF), rad
+    gmst_rad: np.ndarray | None = None  # the Earth's angle, ECI -> ECEF (GMST), rad
     earth: bool = True  # False: heliocentric (no Earth: no shadow, drag, field, gradient)
     settings: dict = field(default_factory=dict)
 
@@ -155,7 +155,7 @@ def build_timeline(
     dn = np.linalg.norm(d, axis=-1)
     sun_I = d / dn[:, None]
     # from the start's angle at the rate: a Julian date of 2.46e6 days keeps only 4e-5 s
-    era = np.mod(earth_rotation_angle_rad(jd[0]) + ERA_RATE_RADPS * t, 2.0 * np.pi)
+    era = np.mod(gmst_rad(jd[0]) + GMST_RATE_RADPS * t, 2.0 * np.pi)
     r_ecef = eci_to_ecef(r, era)
     lat, lon, h = ecef_to_geodetic(r_ecef)
     if env.atmosphere == "nrlmsis":
@@ -187,7 +187,7 @@ def build_timeline(
         lat,
         lon,
         h,
-        era_rad=era,
+        gmst_rad=era,
         earth=True,
         settings=settings,
     )

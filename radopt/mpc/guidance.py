@@ -14,7 +14,7 @@ from typing import ClassVar
 import numpy as np
 
 from radopt.dynamics.quaternion import quat_multiply, rotation_matrix_body_to_inertial
-from radopt.environment.frames import ERA_RATE_RADPS, ecef_to_eci, geodetic_to_ecef
+from radopt.environment.frames import GMST_RATE_RADPS, ecef_to_eci, geodetic_to_ecef
 from radopt.environment.orbit import j2_acceleration
 from radopt.environment.timeline import EnvironmentTimeline
 from radopt.mpc.base import Reference
@@ -161,7 +161,7 @@ class GroundTargetGuidance:
         """The target's ECI position at t_s, m (the Earth turned by its rotation angle)."""
         tl = self.timeline
         k = tl.index(t_s)
-        era = float(tl.era_rad[k]) + ERA_RATE_RADPS * (t_s - float(tl.t_s[k]))
+        era = float(tl.gmst_rad[k]) + GMST_RATE_RADPS * (t_s - float(tl.t_s[k]))
         return ecef_to_eci(geodetic_to_ecef(self.lat_rad, self.lon_rad, self.h_m), era)
 
     def _state(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:

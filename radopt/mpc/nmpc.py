@@ -337,11 +337,11 @@ class FullNMPC(Controller):
         return lb.ravel(), ub.ravel()
 
     def set_environment(self, params: ModelParams) -> None:
-        """This moment's environment: read by the outputs the step evaluates (the power and
-        Knudsen checks); the NLP keeps the parameters it was built with (its disturbance
-        observer takes up what they miss). The structured NMPC takes them whole."""
-        self.params = params
-        self._p0 = params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+        """Nothing: this NLP holds the parameters it was built with as constants, and its
+        disturbance observer must subtract the torque that NLP predicts (with this moment's
+        environment it would subtract another, and bias the estimate). The structured NMPC,
+        whose stages take the parameters as inputs, takes them whole; moving references are
+        refused at build (radopt.mpc.registry)."""
 
     def step(self, x_meas, t_s, ref: Reference) -> StepResult:
         """One RTI (or IPOPT) step from the measured state."""
@@ -362,7 +362,7 @@ class FullNMPC(Controller):
         d_res = self.obs.update(
             self.model.layout.rate_radps(x_meas), y["torque_Nm"] + y["disturbance_torque_Nm"]
         )
-        self._ref_now = ref  # a moving reference is carried over the horizon per stage
+        self._ref_now = ref  # the structured NMPC carries a moving one over its stages
         P = np.concatenate(
             [x_meas, ref.q, ref.w_radps, [1.0 if ref.track_attitude else 0.0], Vprev, d_res]
         )

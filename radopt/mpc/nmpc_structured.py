@@ -218,8 +218,10 @@ class StructuredNMPC(FullNMPC):
 
     def set_environment(self, params: ModelParams) -> None:
         """This moment's environment in every stage's parameters (the Sun, its pressure, the
-        nadir, the wind and the field enter the compiled stage as inputs)."""
-        super().set_environment(params)
+        nadir, the wind and the field enter the compiled stage as inputs), and in the
+        outputs its observer subtracts."""
+        self.params = params
+        self._p0 = params.with_(torque_const_Nm=np.zeros(3)).to_vector()
         base = params.with_(torque_const_Nm=np.zeros(3)).to_vector()
         k0 = len(SYMBOLIC_SETTINGS) + 2
         self._prm[k0:] = base

@@ -209,7 +209,7 @@ def run_closed_loop(
     if bar is not None:
         bar.set_description(f"{sc.name}/{sup.controller.name}")
     failures = FailureSchedule(sc.failures)
-    known = sc.orbit.as_known_to_the_model() if sc.orbit is not None else None
+    in_orbit, env_prev = sc.orbit is not None, None
     housing = make_housing(sc)  # the faces' housings (sinks) in orbit, if modelled
     lay = sc.model.layout
     nu = sc.model.nu
@@ -242,14 +242,16 @@ def run_closed_loop(
             t = k * sc.dt_s
             if failures.due(t):
                 sup.set_failed(failures.failed)
-            if known is not None:  # in orbit: the environment of this step, as known on board
-                now = known.params_at(sc.controller_params, t)
+            if in_orbit:  # the environment of this step, as the flight software knows it
+                now = sc.model_params_at(t)
                 if housing is not None:  # the sinks as the housings' thermistors read them
                     offsets = housing.measured_offsets_K(now.sink_temperature_K)
                     now = now.with_(face_sink_offset_K=offsets)
-                sup.set_environment(now)
                 if hasattr(sensing, "set_environment"):
-                    sensing.set_environment(now)
+                    # the estimator now predicts over the interval just flown: its environment
+                    sensing.set_environment(now if env_prev is None else env_prev)
+                sup.set_environment(now)
+                env_prev = now
             with InterruptGuard():  # a signal inside the estimator's CasADi calls stops the run
                 x_seen = sensing.observe(t, x, u_sent)
             cmd = quantise_command(sup.step(x_seen, t, sc.reference_at(t), nu), sc.current_step_A)

@@ -297,7 +297,7 @@ class MpcScenario(Settings):
         """The controllers' model parameters at t_s: theirs, with the environment as the
         flight software knows it (radopt.dynamics.orbit_disturbances)."""
         if self.orbit is not None:
-            return self.orbit.as_known_to_the_model().params_at(self.controller_params, t_s)
+            return self.orbit.known.params_at(self.controller_params, t_s)
         return self.controller_params
 
     def check(self) -> None:
@@ -441,7 +441,7 @@ def load_scenario(
         dur = d
     orbit = read_orbit(root, dist, sc, dur, dt)
     if orbit is not None:
-        nominal = orbit.as_known_to_the_model().params_at(model.nominal_params(), 0.0)
+        nominal = orbit.known.params_at(model.nominal_params(), 0.0)
     else:
         nominal = dist.params_at(model.nominal_params(), 0.0)
     plant = read_mismatch(root, nominal)
@@ -471,7 +471,7 @@ def load_scenario(
     q0, w0 = read_initial(root)
     legacy = {"attitude_noise_arcsec", "rate_noise_radps", "delay_steps"}
     sensors = read_sensor_config(root, allowed_extra_keys=legacy)
-    phases = []
+    tables = []
     for ph in root.items("phases"):
         ph.unknown_keys(Phase.key_names())
         kind = ph.key(KEYS, "phases.type")
@@ -480,25 +480,28 @@ def load_scenario(
             if ph.has(key) and key not in takes:  # never silently ignored
                 what = f"reads {', '.join(takes)}" if takes else "holds the initial attitude"
                 raise ph.fail(key, f"is not read by a {kind} phase (type = {kind!r} {what})")
-        ref = _phase_reference(root, ph, kind, q0, orbit, sensors)
         t_ph = ph.key(KEYS, "phases.t_s")
         if t_ph > file_dur:
             raise ph.fail("t_s", f"{t_ph!r} s is after the end of the run ({file_dur:g} s)")
+        tables.append((t_ph, ph, kind))
+    tables.sort(key=lambda e: e[0])
+    if on_ref:  # the start is the first phase's reference: resolved before holds and slews
+        t0_ph, ph0, kind0 = tables[0] if tables else (0.0, None, "hold")
+        if t0_ph > 0 or kind0 in ("hold", "slew", "spin"):
+            raise ini.fail(
+                "on_reference",
+                "needs a nadir, sun, target or ground_target phase at t_s = 0 to start on",
+            )
+        r0 = _phase_reference(root, ph0, kind0, q0, orbit, sensors).at(0.0)
+        q0, w0 = r0.q, r0.w_radps
+    phases = []
+    for t_ph, ph, kind in tables:
+        ref = _phase_reference(root, ph, kind, q0, orbit, sensors)
         phases.append(
             built_in_file(
                 root.fname, Phase, t_start_s=t_ph, reference=ref, label=ph.string("label", kind)
             )
         )
-    phases.sort(key=lambda p: p.t_start_s)
-    if on_ref:
-        first = phases[0].reference
-        if isinstance(first, Reference) or phases[0].t_start_s > 0:
-            raise ini.fail(
-                "on_reference",
-                "needs a nadir, sun, target or ground_target phase at t_s = 0 to start on",
-            )
-        r0 = first.at(0.0)
-        q0, w0 = r0.q, r0.w_radps
     est_cfg = read_estimator_config(root)
     if estimator is not None:
         if estimator not in ESTIMATOR_TYPES:
