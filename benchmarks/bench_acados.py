@@ -41,7 +41,8 @@ same `stage_terms` expressions and the same model f(x, u, p):
   end) as nonlinear h at nodes 0..N-1 and 1..N; the Knudsen band if a gas is
   temperature-dependent; the per-pair current box of FullNMPC (same `_set_current_cap`);
 - the parameters (reference, attitude weight, residual torque of the same observer) enter the
-  model parameter vector as in FullNMPC (`model_param_vector`).
+  model parameter vector as in FullNMPC (`model_param_vector`); the OCP holds the reference
+  of the moment over its horizon (the benchmark's scenario holds an inertial attitude).
 
 `check_same_nlp` rolls this OCP out from x0 for a plan V and compares its objective and every
 constraint with FullNMPC's (the CasADi functions radopt solves), at random plans.
@@ -277,7 +278,7 @@ class AcadosNlp:
         x, vp = z[:nx], z[nx:]
         qr, wr, wq, d_res = p[0:4], p[4:7], p[7], p[8:11]
         qrc = ca.vertcat(qr[0], -qr[1], -qr[2], -qr[3])
-        pv = model_param_vector(params, d_res)
+        pv = model_param_vector(ca.DM(params.with_(torque_const_Nm=np.zeros(3)).to_vector()), d_res)
         Phi = rk4_step(m.f, m.nx, m.nu, m.np, s.substeps)
         disc = ca.vertcat(Phi(x, v * s.current_scale_A, pv, s.dt_s)[0], v)
 
@@ -368,6 +369,8 @@ class AcadosNlp:
 
 def check_same_nlp(full, nlp: AcadosNlp, x0: np.ndarray, trials: int = 5, seed: int = 0) -> dict:
     """Objective and constraints of the acados OCP vs FullNMPC's, at random plans in the box."""
+    from radopt.mpc.base import Reference
+
     rng = np.random.default_rng(seed)
     f = nlp.rollout_functions()
     nu, H = full.nu, full.H
@@ -384,7 +387,7 @@ def check_same_nlp(full, nlp: AcadosNlp, x0: np.ndarray, trials: int = 5, seed: 
         q /= np.linalg.norm(q)
         w = np.zeros(3)
         d_res = rng.normal(0, 1e-9, 3)
-        P = np.concatenate([xk, q, w, [1.0], Vprev, d_res])
+        P = full.nlp_parameters(xk, Reference(q, w), Vprev, d_res)
         r, _, g, _ = (np.asarray(a.full()).ravel() for a in full.F(V.ravel(), P))
         pz = np.concatenate([q, w, [1.0], d_res])
         J, ga = (
@@ -525,7 +528,8 @@ def make_acados_controller(
         def _rti_step(self, v0, P, lb, ub, info: dict):
             sv, nx, nu, N = self.solver, self.model.nx, self.nu, self.H
             z0 = np.concatenate([P[:nx], P[nx + 8 : nx + 8 + nu]])
-            pz = np.concatenate([P[nx : nx + 8], P[nx + 8 + nu :]])
+            # the reference now and the residual torque (the OCP holds a fixed reference)
+            pz = np.concatenate([P[nx : nx + 8], P[nx + 8 + nu : nx + 11 + nu]])
             sv.set(0, "lbx", z0)
             sv.set(0, "ubx", z0)
             for k in range(N + 1):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from radopt.dynamics.quaternion import quat_from_axis_angle
+from radopt.mpc.base import Reference
 from radopt.mpc.nmpc import FullNMPC
 from radopt.mpc.nmpc_structured import StructuredNMPC, screened_daqp
 from radopt.mpc.runner import make_controller, run_closed_loop
@@ -32,7 +33,8 @@ def _point(sc, d, seed=0, spread=3.0, offset_arcsec=20.0, dT_K=0.3):
     x[lay.T_a] += rng.normal(0, dT_K, sc.model.n_pairs)
     x[lay.T_b] += rng.normal(0, dT_K, sc.model.n_pairs)
     v_prev = rng.normal(0, spread, d.nu)
-    P = np.concatenate([x, [1, 0, 0, 0], [0, 0, 0], [1.0], v_prev, [1e-9, -2e-9, 3e-10]])
+    ref = Reference(np.array([1.0, 0, 0, 0]), np.zeros(3))
+    P = d.nlp_parameters(x, ref, v_prev, [1e-9, -2e-9, 3e-10])  # the dense NLP's
     lb, ub = d._bounds()
     v0 = np.clip(rng.normal(0, spread, d.H * d.nu), lb, ub)
     return v0, P, lb, ub

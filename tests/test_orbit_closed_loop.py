@@ -217,6 +217,24 @@ def test_the_full_nmpc_carries_the_nadir_reference_over_its_horizon(monkeypatch)
     assert frozen["rms_arcsec"] > 100 * carried["rms_arcsec"]
 
 
+def test_the_dense_nmpc_flies_the_moving_reference_and_environment_as_the_structured_one():
+    """Two routes to one NLP in orbit: the dense reference NMPC (one SX rollout, condensed
+    QP) and the structured one (compiled stage, Riccati) both score each stage on the nadir
+    carried to it and take this moment's environment; they command the same currents to
+    1e-9 of the largest (measured 4e-11 relative over 40 s, horizon 10). With the dense one
+    frozen on the reference of now, or on its build-time environment, they part."""
+    sc = load_scenario(
+        "leo_nadir",
+        duration_s=30.0,
+        estimator="truth",
+        overrides={"nmpc.codegen": False, "nmpc.horizon": 4},
+    )
+    u = {c: run_closed_loop(sc, c, progress=False).u for c in ("full-dense", "full")}
+    scale = np.abs(u["full"]).max()
+    assert scale > 1e-4  # the loop commands (nadir turns, gravity gradient acts)
+    assert np.abs(u["full-dense"] - u["full"]).max() <= 1e-9 * scale
+
+
 def test_the_housings_set_each_faces_sink_by_the_heat_balance_worked_by_hand():
     """leo_nadir starts at the March equinox on the ascending node at right ascension 0:
     the Sun is at the zenith. The zenith face (-z, 0.10 x 0.10 m) takes a_s A S = 0.3 x 0.01

@@ -180,15 +180,6 @@ def test_later_holds_after_an_on_reference_start_hold_that_start():
     np.testing.assert_allclose(sc.reference_at(5.0).q, sc.x0[:4], atol=1e-15)
 
 
-def test_the_dense_and_ipopt_nmpcs_refuse_a_moving_reference():
-    from radopt.mpc.runner import make_controller
-
-    sc = _load()
-    for name in ("full-dense", "full-ipopt"):
-        with pytest.raises(InputError, match=rf"the {name} controller tracks fixed references"):
-            make_controller(sc, name)
-
-
 def test_residual_dipole_reaches_the_plant_not_the_model():
     sc = _load(**{"environment.residual_dipole_Am2": [0.01, 0.0, 0.0]})
     assert sc.plant_params_at(0.0).residual_dipole_Am2.tolist() == [0.01, 0.0, 0.0]

@@ -84,6 +84,20 @@ class Reference:
         return np.asarray(self.w_radps, dtype=float) / n
 
 
+def stage_references(ref: Reference, n_stages: int, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The reference at the end of each of n_stages intervals of dt_s from now: (quaternions
+    (n_stages, 4), body rates rad/s (n_stages, 3)), as Reference.propagated carries it (a
+    guidance's own trajectory, a body-fixed turn); holds, slews and spins repeat."""
+    q = np.tile(np.asarray(ref.q, dtype=float), (n_stages, 1))
+    w = np.tile(np.asarray(ref.w_radps, dtype=float), (n_stages, 1))
+    moving = ref.source is not None or np.any(np.asarray(ref.w_radps) != 0)
+    if ref.track_attitude and moving:  # stage k is scored at the end of its interval
+        for k in range(n_stages):
+            r = ref.propagated((k + 1) * dt_s)
+            q[k], w[k] = r.q, r.w_radps
+    return q, w
+
+
 class Controller:
     """Base class. Subclasses implement step(); failed pairs are announced by set_failed."""
 

@@ -26,7 +26,13 @@ from radopt.dynamics.integrators import rk4_step
 from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
 from radopt.dynamics.quaternion import quat_multiply
-from radopt.mpc.base import SPIN_AXIS_FEEDBACK_MAX_RATE_RADPS, Controller, Reference, StepResult
+from radopt.mpc.base import (
+    SPIN_AXIS_FEEDBACK_MAX_RATE_RADPS,
+    Controller,
+    Reference,
+    StepResult,
+    stage_references,
+)
 from radopt.mpc.observer import ResidualTorqueObserver
 from radopt.mpc.settings import NmpcSettings
 from radopt.physics.vane_thermal import (
@@ -114,12 +120,11 @@ def stage_terms(m: AttitudeModel, s: NmpcSettings, Phi, x, v, v_prev, pv, qrc, w
     return x, res, g, lbg, ubg
 
 
-def model_param_vector(params: ModelParams, d_res):
-    """The model's parameter vector with the residual torque d_res (symbolic) as its
-    constant torque."""
-    base = params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+def model_param_vector(base, d_res):
+    """The model's parameter vector (base: numbers or symbols, ModelParams.to_vector order)
+    with the residual torque d_res (N m, symbolic) as its constant torque."""
     k_tc = _param_offset("torque_const_Nm")
-    return ca.vertcat(ca.DM(base[:k_tc]), d_res, ca.DM(base[k_tc + 3 :]))
+    return ca.vertcat(base[:k_tc], d_res, base[k_tc + 3 :])
 
 
 MODES = ("rti", "ipopt", "sqp-rti")
@@ -148,11 +153,11 @@ class FullNMPC(Controller):
         self.name = {"rti": "full-dense", "ipopt": "full-ipopt", "sqp-rti": "full-sqp-rti"}[mode]
         self.H, self.nu = settings.horizon, model.nu
         self.failed: list[int] = []
+        self._p0 = self.params.with_(torque_const_Nm=np.zeros(3)).to_vector()
         self._build()
         self.V = np.zeros((self.H, self.nu))  # scaled plan
         self.shift_every = max(1, int(round(settings.dt_s / control_dt_s))) if control_dt_s else 1
         self._steps = 0
-        self._p0 = self.params.with_(torque_const_Nm=np.zeros(3)).to_vector()
         self._teds = TedArrays.from_teds([p.ted for p in model.sc.pairs])
         # the observer differentiates the rates of successive steps: the control interval
         self.obs = ResidualTorqueObserver(
@@ -163,20 +168,26 @@ class FullNMPC(Controller):
         m, s, H, nu = self.model, self.s, self.H, self.nu
         x0 = ca.SX.sym("x0", m.nx)
         V = ca.SX.sym("V", nu, H)
-        qr = ca.SX.sym("q_ref", 4)
+        qr = ca.SX.sym("q_ref", 4)  # the reference now (the structured NMPC's layout)
         wr = ca.SX.sym("w_ref", 3)
         wq = ca.SX.sym("w_q")  # attitude weight (0 when only the rate is tracked)
         Vprev = ca.SX.sym("u_prev", nu)
         d_res = ca.SX.sym("d_res", 3)  # residual torque estimate (observer), N m
-        pv = model_param_vector(self.params, d_res)
+        # the reference at the end of each interval (a moving one: nadir, a target) and
+        # this moment's model parameters (the Sun, the nadir, the wind, the field)
+        Qr = ca.SX.sym("q_ref_stages", 4, H)
+        Wr = ca.SX.sym("w_ref_stages", 3, H)
+        pb = ca.SX.sym("params", self._p0.size)
+        pv = model_param_vector(pb, d_res)
         Phi = rk4_step(m.f, m.nx, m.nu, m.np, s.substeps)
-        qrc = ca.vertcat(qr[0], -qr[1], -qr[2], -qr[3])
         res, g = [], []
         x = x0
         lbg, ubg = [], []
         for k in range(H):
+            q_k = Qr[:, k]
+            qrc = ca.vertcat(q_k[0], -q_k[1], -q_k[2], -q_k[3])
             x, r_k, g_k, lb_k, ub_k = stage_terms(
-                m, s, Phi, x, V[:, k], Vprev if k == 0 else V[:, k - 1], pv, qrc, wr, wq
+                m, s, Phi, x, V[:, k], Vprev if k == 0 else V[:, k - 1], pv, qrc, Wr[:, k], wq
             )
             res += r_k
             g += g_k
@@ -185,7 +196,7 @@ class FullNMPC(Controller):
         r = ca.vertcat(*res)
         gv = ca.vertcat(*g)
         v = ca.vec(V)
-        P = ca.vertcat(x0, qr, wr, wq, Vprev, d_res)
+        P = ca.vertcat(x0, qr, wr, wq, Vprev, d_res, ca.vec(Qr), ca.vec(Wr), pb)
         self._lbg, self._ubg = np.array(lbg), np.array(ubg)
         # one Jacobian of [r; g]: the rollout sensitivities are shared by both blocks
         nr = int(r.numel())
@@ -337,11 +348,25 @@ class FullNMPC(Controller):
         return lb.ravel(), ub.ravel()
 
     def set_environment(self, params: ModelParams) -> None:
-        """Nothing: this NLP holds the parameters it was built with as constants, and its
-        disturbance observer must subtract the torque that NLP predicts (with this moment's
-        environment it would subtract another, and bias the estimate). The structured NMPC,
-        whose stages take the parameters as inputs, takes them whole; moving references are
-        refused at build (radopt.mpc.registry)."""
+        """This moment's environment: the NLP takes the model parameters as inputs, and the
+        disturbance observer subtracts the torque that same NLP predicts with them."""
+        self.params = params
+        self._p0 = params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+
+    def nlp_parameters(self, x, ref: Reference, v_prev, d_res_Nm) -> np.ndarray:
+        """The NLP's parameter vector: the state, the reference now (q, w rad/s, attitude
+        weight), the previous scaled command, the residual torque (N m), then what
+        _horizon_parameters adds."""
+        track = [1.0 if ref.track_attitude else 0.0]
+        extra = self._horizon_parameters(ref)
+        return np.concatenate([x, ref.q, ref.w_radps, track, v_prev, d_res_Nm, extra])
+
+    def _horizon_parameters(self, ref: Reference) -> np.ndarray:
+        """The NLP's inputs after the reference now: the reference at the end of each
+        interval (quaternions, then rates, column-major over the stages) and the model
+        parameters."""
+        Q, W = stage_references(ref, self.H, self.s.dt_s)
+        return np.concatenate([Q.ravel(), W.ravel(), self._p0])
 
     def step(self, x_meas, t_s, ref: Reference) -> StepResult:
         """One RTI (or IPOPT) step from the measured state."""
@@ -363,9 +388,7 @@ class FullNMPC(Controller):
             self.model.layout.rate_radps(x_meas), y["torque_Nm"] + y["disturbance_torque_Nm"]
         )
         self._ref_now = ref  # the structured NMPC carries a moving one over its stages
-        P = np.concatenate(
-            [x_meas, ref.q, ref.w_radps, [1.0 if ref.track_attitude else 0.0], Vprev, d_res]
-        )
+        P = self.nlp_parameters(x_meas, ref, Vprev, d_res)
         lb, ub = self._bounds()
         v0 = np.clip(Vg.ravel(), lb, ub)
         status = SolveStatus.OPTIMAL

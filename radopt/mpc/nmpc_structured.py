@@ -48,6 +48,7 @@ from radopt.dynamics.model import AttitudeModel
 from radopt.dynamics.params import ModelParams
 from radopt.log import logger
 from radopt.mpc import qp_ipm
+from radopt.mpc.base import stage_references
 from radopt.mpc.nmpc import FullNMPC, NmpcSettings, _param_offset, stage_terms
 from radopt.status import SolveStatus, status_from_daqp
 
@@ -227,6 +228,11 @@ class StructuredNMPC(FullNMPC):
         self._prm[k0:] = base
         self._prm_in.reshape(self.H, -1)[:, k0:] = base
 
+    def _horizon_parameters(self, ref) -> np.ndarray:
+        """Nothing after the reference now: the stages' references and parameters are the
+        compiled stage's own inputs (filled in _evaluate_stages and set_environment)."""
+        return np.zeros(0)
+
     def _stage_arrays(self):
         """The last evaluation's outputs as per-stage arrays (N, rows, cols)."""
         H, nx, nu = self.H, self.model.nx, self.nu
@@ -259,13 +265,12 @@ class StructuredNMPC(FullNMPC):
         self._x0_in[:] = P[:nx]
         self._V_in[:] = V.ravel()
         self._Vp_in[:] = Vp.ravel()
-        self._ref_in[:] = np.tile(np.concatenate([P[nx : nx + 8], P[nx + 8 + nu :]]), H)
+        now = np.concatenate([P[nx : nx + 8], P[nx + 8 + nu : nx + 11 + nu]])
+        self._ref_in[:] = np.tile(now, H)
         ref = getattr(self, "_ref_now", None)
-        if ref is not None and ref.track_attitude and np.any(ref.w_radps != 0):
-            # a turning reference (nadir): stage k is scored at the end of its interval
+        if ref is not None:  # a moving reference (nadir, a target) over the stages
             R = self._ref_in.reshape(H, N_REF)
-            for k in range(H):
-                R[k, :4] = ref.propagated((k + 1) * self.s.dt_s).q
+            R[:, :4], R[:, 4:7] = stage_references(ref, H, self.s.dt_s)
         self._eval()
         X, ra, Ja, g, G, AB = self._stage_arrays()
         rc = V @ self._Cv.T + Vp @ self._Cp.T  # (H, 2 nu)

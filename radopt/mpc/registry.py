@@ -14,7 +14,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from radopt.errors import InputError
 from radopt.mpc.settings import NmpcSettings, PdSettings, TorqueSettings
 from radopt.settings import Settings
 
@@ -45,14 +44,6 @@ def _full_variant(mode: str) -> Callable[[MpcScenario, dict[str, Any]], Controll
     def build(sc: MpcScenario, common: dict[str, Any]) -> Controller:
         from radopt.mpc.nmpc import FullNMPC
 
-        moving = [ph.label for ph in sc.phases if hasattr(ph.reference, "at")]  # guidances
-        if moving:  # its NLP holds one reference attitude for the whole horizon
-            name = "full-dense" if mode == "rti" else f"full-{mode}"
-            raise InputError(
-                f"{sc.name}: the {name} controller tracks fixed references only (a hold, slew "
-                f"or spin); phase(s) {', '.join(moving)} move: fly 'full' (the structured "
-                f"NMPC carries the reference over its horizon), 'torque' or 'pd'"
-            )
         return FullNMPC(sc.model, sc.controller_params, sc.nmpc, mode=mode, control_dt_s=sc.dt_s)
 
     return build
