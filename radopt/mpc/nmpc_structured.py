@@ -61,6 +61,7 @@ IPM_USABLE_VIOLATION = 1e-6
 limit is exceeded by more than this, relative to 1 + the largest finite bound; else the step
 is not_converged and the supervisor's fallback flies."""
 N_REF = 11  # q_ref (4), w_ref (3), attitude weight (1), residual torque (3)
+REF_Q, REF_W = slice(0, 4), slice(4, 7)  # a stage's reference quaternion and body rate
 N_STATE_RES = 12  # attitude (3), spin-axis direction (3), rate (3), rate cap (3): see the state
 SYMBOLIC_SETTINGS = (
     "margin",
@@ -270,7 +271,7 @@ class StructuredNMPC(FullNMPC):
         ref = getattr(self, "_ref_now", None)
         if ref is not None:  # a moving reference (nadir, a target) over the stages
             R = self._ref_in.reshape(H, N_REF)
-            R[:, :4], R[:, 4:7] = stage_references(ref, H, self.s.dt_s)
+            R[:, REF_Q], R[:, REF_W] = stage_references(ref, H, self.s.dt_s)
         self._eval()
         X, ra, Ja, g, G, AB = self._stage_arrays()
         rc = V @ self._Cv.T + Vp @ self._Cp.T  # (H, 2 nu)
