@@ -30,8 +30,11 @@ demo: $(VENV)/.installed
 	$(BIN)/radopt geometry --plot $(OUT)/geometry.png
 	@echo "demo outputs written to $(OUT)/ (closed-loop plots in $(OUT)/hold_srp/)"
 
+# two pytest workers, each taking whole files (a module's fixtures are built once); one
+# worker: make test TEST_WORKERS=0
+TEST_WORKERS ?= 2
 test: $(VENV)/.installed-dev
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 lint: $(VENV)/.installed-dev
 	$(BIN)/ruff check .
