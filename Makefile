@@ -30,11 +30,12 @@ demo: $(VENV)/.installed
 	$(BIN)/radopt geometry --plot $(OUT)/geometry.png
 	@echo "demo outputs written to $(OUT)/ (closed-loop plots in $(OUT)/hold_srp/)"
 
-# two pytest workers, each taking whole files (a module's fixtures are built once); one
-# worker: make test TEST_WORKERS=0
+# two pytest workers, each starting on its half of the suite in file order and taking work
+# from the other's end when it runs dry (the slow files do not all land on one); one
+# process: make test TEST_WORKERS=0
 TEST_WORKERS ?= 2
 test: $(VENV)/.installed-dev
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist worksteal
 
 lint: $(VENV)/.installed-dev
 	$(BIN)/ruff check .
