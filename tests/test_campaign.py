@@ -331,6 +331,8 @@ def test_failure_dispersion_reaches_the_plant(tmp_path):
 
 @pytest.mark.parametrize("controller", ["pd", "torque", "full"])
 def test_reused_controllers_give_the_fresh_result(tmp_path, controller):
+    """A worker's controllers, reused and restored for another run, fly it as a fresh build
+    does. ~25 s for "full" on a cold cache: its first build compiles the NMPC stage."""
     spec = spec_of(tmp_path, controller=controller, runs=3, duration=8.0)
     W._local.entry = None
     fresh = W.run_row(spec, 2)  # built for this run
@@ -413,7 +415,9 @@ def test_one_worker_and_in_process_reverse_order_give_the_same_table(straight):
 
 def test_killed_campaign_resumed_gives_the_same_table(tmp_path):
     """SIGKILL the campaign (and its workers) once the table holds a few runs, resume it
-    from the CLI: the table equals the same runs flown straight through (in process)."""
+    from the CLI: the table equals the same runs flown straight through (in process). ~28 s:
+    the ten runs are flown twice (killed and resumed through the CLI, then in process), and
+    the CLI's Dask worker builds its controller once more."""
     spec = spec_of(tmp_path, runs=10, duration=30.0)  # ~1 s a run: the kill lands mid-way
     out = tmp_path / "killed"
     cmd = [*RADOPT, "campaign", spec.input_files[0], "--out", str(out), "--workers", "1"]

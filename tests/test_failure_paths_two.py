@@ -864,7 +864,9 @@ def test_an_interrupted_bench_prints_no_half_json_and_stops_its_busy_processes(
 def test_a_campaign_on_many_workers_shuts_down_quietly(tmp_path):
     """`--workers 16` finished but printed a 30-line Dask heartbeat traceback as the cluster
     closed. Eight workers (the cap on two cores: 4 a core) fly eight short runs; stderr has
-    the progress and radopt's own lines, no traceback and no Dask log record."""
+    the progress and radopt's own lines, no traceback and no Dask log record. ~30 s: eight
+    worker processes start on two cores, each importing radopt and building its controller
+    (the cap itself is what the test needs, so it is not cut)."""
     import json
     import os
     import subprocess

@@ -150,6 +150,8 @@ def _spinners() -> set[str]:
 
 
 def test_cli_bench_and_compare(capsys, tmp_path, monkeypatch):
+    """radopt bench mpc and compare-controllers with every flag in one run, ~25 s: the IPOPT
+    controller's set-up is most of it (its exact Hessian), the rest a few steps of each."""
     monkeypatch.chdir(tmp_path)  # compare-controllers writes under results/ without --out
     # few steps: the JSON keys and the ordering the benchmark exists to show (docs/mpc.md:
     # IPOPT on the same NLP takes ~20x the RTI step); the first step is left out of medians.

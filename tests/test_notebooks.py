@@ -23,6 +23,9 @@ def _generator():
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
 def test_notebook_executes(path, tmp_path, monkeypatch):
+    """Each notebook run top to bottom in a kernel of its own. The long ones: 03 ~60 s (three
+    OCP solves, the first compile of the thermal OCP library at substeps 2 in the suite), 06
+    ~30 s (a Dask campaign); the rest 9-20 s, mostly a kernel start and a closed loop."""
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("MPLBACKEND", "Agg")
     nb = nbformat.read(path, as_version=4)

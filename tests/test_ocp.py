@@ -397,7 +397,9 @@ def test_cli_solve_progress_and_tight_budget_precheck(tmp_path, capfd):
 def test_ctrl_c_during_solve_stops_now_and_exits_130(tmp_path):
     """Ctrl-C used to be taken as a failed solve: a second (diagnosis) solve ran and the command
     exited 104 s later with "did not converge". Interrupt means: stop, say "interrupted", keep
-    what was written, exit 130."""
+    what was written, exit 130. ~55 s on a cold cache: the suite's first solve of the shipped
+    slew_90deg compiles its OCP library (substeps 3) before IPOPT's first iteration; the
+    later solves of it load the library."""
     import signal
     import subprocess
     import sys

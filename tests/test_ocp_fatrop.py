@@ -119,6 +119,10 @@ def _energy_and_peak(res) -> tuple[float, float]:
 @pytest.mark.slow
 @pytest.mark.parametrize("objective", ["min_energy"])
 def test_fatrop_and_ipopt_agree_on_the_fixed_time_objectives(objective):
+    """Fixed final time (400 s, 4 intervals): both solvers solve it, and the objective
+    measured on the plant (the energy; the peak power for min_peak_power) agrees to 1e-4.
+    ~17-25 s: Fatrop evaluates the expanded NLP in CasADi's virtual machine and takes several
+    times IPOPT's iterations."""
     p = _thermal(4).with_(objective=objective, final_time_s=400.0)
     ip = solve_ocp(p, diagnose=False)
     fa = solve_ocp(p.with_(nlp="fatrop"), diagnose=False)
