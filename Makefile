@@ -30,10 +30,10 @@ demo: $(VENV)/.installed
 	$(BIN)/radopt geometry --plot $(OUT)/geometry.png
 	@echo "demo outputs written to $(OUT)/ (closed-loop plots in $(OUT)/hold_srp/)"
 
-# two pytest workers, each starting on its half of the suite in file order and taking work
-# from the other's end when it runs dry (the slow files do not all land on one); one
-# process: make test TEST_WORKERS=0
-TEST_WORKERS ?= 2
+# pytest workers balanced by work stealing; three on the contract's two cores, so that the
+# suite keeps both cores busy while another job runs beside it (two: 1108 s of pytest beside a
+# CPU-bound process). One process: make test TEST_WORKERS=0
+TEST_WORKERS ?= 3
 test: $(VENV)/.installed-dev
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist worksteal
 
