@@ -221,8 +221,9 @@ def test_the_dense_nmpc_flies_the_moving_reference_and_environment_as_the_struct
     """Two routes to one NLP in orbit: the dense reference NMPC (one SX rollout, condensed
     QP) and the structured one (compiled stage, Riccati) both score each stage on the nadir
     carried to it and take this moment's environment; they command the same currents to
-    1e-9 of the largest (measured 4e-11 relative over 40 s, horizon 10). With the dense one
-    frozen on the reference of now, or on its build-time environment, they part."""
+    1e-9 of the largest (measured 1.9e-10 here, 30 s at horizon 4; 3.7e-11 over 40 s at
+    horizon 10). With the dense one frozen on the reference of now they part by 2.0x the
+    largest current, on its build-time environment by 1.2e-3 of it (both measured)."""
     sc = load_scenario(
         "leo_nadir",
         duration_s=30.0,
