@@ -268,7 +268,7 @@ class AcadosNlp:
         import casadi as ca
 
         from radopt.dynamics.integrators import rk4_step
-        from radopt.mpc.nmpc import model_param_vector, stage_terms
+        from radopt.mpc.nmpc import base_param_vector, model_param_vector, stage_terms
 
         m, nx, nu = model, model.nx, model.nu
         n = m.n_pairs
@@ -278,7 +278,7 @@ class AcadosNlp:
         x, vp = z[:nx], z[nx:]
         qr, wr, wq, d_res = p[0:4], p[4:7], p[7], p[8:11]
         qrc = ca.vertcat(qr[0], -qr[1], -qr[2], -qr[3])
-        pv = model_param_vector(ca.DM(params.with_(torque_const_Nm=np.zeros(3)).to_vector()), d_res)
+        pv = model_param_vector(ca.DM(base_param_vector(params)), d_res)
         Phi = rk4_step(m.f, m.nx, m.nu, m.np, s.substeps)
         disc = ca.vertcat(Phi(x, v * s.current_scale_A, pv, s.dt_s)[0], v)
 

@@ -120,6 +120,12 @@ def stage_terms(m: AttitudeModel, s: NmpcSettings, Phi, x, v, v_prev, pv, qrc, w
     return x, res, g, lbg, ubg
 
 
+def base_param_vector(params: ModelParams) -> np.ndarray:
+    """params.to_vector() with the constant torque zeroed: the slot the observer's residual
+    torque takes (model_param_vector)."""
+    return params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+
+
 def model_param_vector(base, d_res):
     """The model's parameter vector (base: numbers or symbols, ModelParams.to_vector order)
     with the residual torque d_res (N m, symbolic) as its constant torque."""
@@ -153,7 +159,7 @@ class FullNMPC(Controller):
         self.name = {"rti": "full-dense", "ipopt": "full-ipopt", "sqp-rti": "full-sqp-rti"}[mode]
         self.H, self.nu = settings.horizon, model.nu
         self.failed: list[int] = []
-        self._p0 = self.params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+        self._p0 = base_param_vector(self.params)
         self._build()
         self.V = np.zeros((self.H, self.nu))  # scaled plan
         self.shift_every = max(1, int(round(settings.dt_s / control_dt_s))) if control_dt_s else 1
@@ -351,7 +357,7 @@ class FullNMPC(Controller):
         """This moment's environment: the NLP takes the model parameters as inputs, and the
         disturbance observer subtracts the torque that same NLP predicts with them."""
         self.params = params
-        self._p0 = params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+        self._p0 = base_param_vector(params)
 
     def nlp_parameters(self, x, ref: Reference, v_prev, d_res_Nm) -> np.ndarray:
         """The NLP's parameter vector: the state, the reference now (q, w rad/s, attitude

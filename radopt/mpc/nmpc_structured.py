@@ -49,7 +49,13 @@ from radopt.dynamics.params import ModelParams
 from radopt.log import logger
 from radopt.mpc import qp_ipm
 from radopt.mpc.base import stage_references
-from radopt.mpc.nmpc import FullNMPC, NmpcSettings, _param_offset, stage_terms
+from radopt.mpc.nmpc import (
+    FullNMPC,
+    NmpcSettings,
+    _param_offset,
+    base_param_vector,
+    stage_terms,
+)
 from radopt.status import SolveStatus, status_from_daqp
 
 QP_SOLVERS = ("auto", "condensed", "ipm", "hpipm")
@@ -148,7 +154,7 @@ class StructuredNMPC(FullNMPC):
         s_sym = dataclasses.replace(
             s, **{f: sv[i] for i, f in enumerate(SYMBOLIC_SETTINGS)}, knudsen=(sv[-2], sv[-1])
         )
-        base = self.params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+        base = base_param_vector(self.params)
         pb = ca.SX.sym("params", base.size)
         k_tc = _param_offset("torque_const_Nm")
         pv = ca.vertcat(pb[:k_tc], d_res, pb[k_tc + 3 :])
@@ -222,12 +228,10 @@ class StructuredNMPC(FullNMPC):
         """This moment's environment in every stage's parameters (the Sun, its pressure, the
         nadir, the wind and the field enter the compiled stage as inputs), and in the
         outputs its observer subtracts."""
-        self.params = params
-        self._p0 = params.with_(torque_const_Nm=np.zeros(3)).to_vector()
-        base = params.with_(torque_const_Nm=np.zeros(3)).to_vector()
+        super().set_environment(params)  # self.params and self._p0 (the observer's)
         k0 = len(SYMBOLIC_SETTINGS) + 2
-        self._prm[k0:] = base
-        self._prm_in.reshape(self.H, -1)[:, k0:] = base
+        self._prm[k0:] = self._p0
+        self._prm_in.reshape(self.H, -1)[:, k0:] = self._p0
 
     def _horizon_parameters(self, ref) -> np.ndarray:
         """Nothing after the reference now: the stages' references and parameters are the
