@@ -22,7 +22,7 @@ from radopt.environment.settings import (
 from radopt.environment.timeline import build_timeline, sample_times
 from radopt.errors import InputError
 from radopt.physics.constants import SOLAR_PRESSURE_1AU_N_PER_M2
-from radopt.problems import DEFAULT_SPACECRAFT_REF, PROBLEMS_DIR, resolve_problem
+from radopt.problems import DEFAULT_SPACECRAFT_REF, PROBLEMS_DIR, resolve_problem, with_base
 from radopt.settings import Settings, setting
 from radopt.spacecraft.loader import KEYS as SPACECRAFT_KEYS
 from radopt.spacecraft.loader import load_spacecraft
@@ -323,6 +323,7 @@ def open_problem(
     """
     path = resolve_problem(path)
     data, fname = read_toml(path)
+    data = with_base(data, path)
     for dotted, value in (overrides or {}).items():
         set_dotted(data, dotted, value, fname)
     root = TomlReader(fname, data)

@@ -191,10 +191,13 @@ Z_PAIRS = (0, 1, 4, 5, 8, 9, 12, 13, 16, 17, 18, 19, 20, 21, 22, 23)  # every pa
 
 @pytest.mark.parametrize("controller", ["pd", "torque"])
 def test_closed_loop_with_every_pair_failed_continues_degraded(controller):
-    """The PD backup's set_failed raised "all 24 pairs are failed" (exit 2, no summary)."""
+    """The PD backup's set_failed raised "all 24 pairs are failed" (exit 2, no summary).
+    Under the truth estimator (the supervisor is told of a TED fault when it happens: with
+    the estimator a fault monitor has to find them first, tests/test_fdir.py)."""
     from radopt.mpc.runner import run_closed_loop
 
     sc = _short_hold(failures=tuple((0.0, i) for i in range(24)))
+    sc = dataclasses.replace(sc, estimator=dataclasses.replace(sc.estimator, type="truth"))
     run = run_closed_loop(sc, controller, None, progress=False)
     s = run.summary
     assert s["steps"] == 3 and s["status"] == "degraded"
@@ -204,7 +207,8 @@ def test_closed_loop_with_every_pair_failed_continues_degraded(controller):
 
 
 def test_closed_loop_rank_two_names_the_lost_axis(tmp_path, monkeypatch, capsys):
-    """With z lost the run finished at 200 arcsec RMS and nothing said an axis was gone."""
+    """With z lost the run finished at 200 arcsec RMS and nothing said an axis was gone.
+    The truth estimator: its supervisor is told of the failures when they happen."""
     import radopt.mpc.scenario as scen
 
     real = scen.load_scenario
@@ -212,7 +216,9 @@ def test_closed_loop_rank_two_names_the_lost_axis(tmp_path, monkeypatch, capsys)
     monkeypatch.setattr(
         scen,
         "load_scenario",
-        lambda *a, **k: dataclasses.replace(real(*a, **k), failures=fails),
+        lambda *a, **k: dataclasses.replace(
+            real(*a, **{**k, "estimator": "truth"}), failures=fails
+        ),
     )
     out = tmp_path / "o"
     assert main(["mpc", str(HOLD), "--controller", "pd", "--duration", "3", "--out", str(out)]) == 0

@@ -259,7 +259,8 @@ def test_every_key_table_entry_is_complete():
     from radopt.scenario import KEYS as SHARED
     from radopt.spacecraft.loader import KEYS as SPACECRAFT
 
-    unbounded = {"schedule.value", "schedule.values"}  # bounded per channel by the TED rating
+    # bounded per channel by the TED rating; a fault's value: per fault kind (radopt.fdir.faults)
+    unbounded = {"schedule.value", "schedule.values", "faults.value"}
     for table in (SPACECRAFT, SHARED, OCP, scenario_keys(), OPEN_LOOP):
         for name, k in table.items():
             assert isinstance(k, Key) and k.meaning, name

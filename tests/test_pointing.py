@@ -201,7 +201,13 @@ def test_ten_hertz_control_with_latency_holds_with_every_controller():
     """hold_srp with [problem] dt_s = 0.1 and a 0.1 s star-tracker latency, nothing else
     changed: every controller holds, LOS pointing within LOS knowledge (once a 1 s horizon
     made the NMPC diverge to 4 100 arcsec). CI: 120 s (1 200 steps per controller, ~40 s)."""
-    over = {"problem.dt_s": 0.1, "sensors.star_tracker.latency_s": 0.1}
+    # late_fraction 100: whether a step counts as late is a wall-clock matter (a 10 Hz step
+    # past 100 ms beside other work fell back once in a CI run); this test is about control
+    over = {
+        "problem.dt_s": 0.1,
+        "sensors.star_tracker.latency_s": 0.1,
+        "problem.late_fraction": 100.0,
+    }
     sc = radopt.load_scenario(
         radopt.resolve_problem("hold_srp"), duration_s=120.0 if SHORT else 600.0, overrides=over
     )

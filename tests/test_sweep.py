@@ -42,7 +42,7 @@ corpus = importlib.util.module_from_spec(_spec)
 sys.modules["make_corpus_sweep"] = corpus
 _spec.loader.exec_module(corpus)
 
-ARRAYS = {"actuators", "pairs", "phases", "failures", "schedule", "dispersions", "teds"}
+ARRAYS = {"actuators", "pairs", "phases", "failures", "faults", "schedule", "dispersions", "teds"}
 """Arrays of tables: a key in one is set in its first entry."""
 
 _OWN_TED = {
@@ -129,6 +129,8 @@ def _path(kind: str, name: str, data: dict) -> list:
         return ["actuators", 0, "pairs", 0, parts[2]]
     if kind == "scenario" and parts[0] == "failures":
         data.setdefault("failures", [{"t_s": 5.0, "pair": 0}])
+    if kind == "scenario" and parts[0] == "faults":
+        data.setdefault("faults", [{"t_s": 5.0, "kind": "ted_stuck", "pair": 0, "value": 0.01}])
     if kind == "design" and parts[0] == "teds":
         data["teds"] = [dict(_OWN_TED)]
         data["space"]["ted"] = [*data["space"].get("ted", []), _OWN_TED["name"]]

@@ -12,7 +12,13 @@ from pathlib import Path
 
 from radopt.cli.args import int_list
 from radopt.cli.output import emit_json, fmt, interrupted
-from radopt.cli.tables import failures_text, print_limits, print_pointing, print_step_and_limits
+from radopt.cli.tables import (
+    failures_text,
+    fdir_lines,
+    print_limits,
+    print_pointing,
+    print_step_and_limits,
+)
 from radopt.errors import InputError, PlantError, RadoptError
 from radopt.mpc import scenario
 from radopt.mpc.bench import bench_mpc, plot_horizon_sweep
@@ -82,6 +88,8 @@ def cmd_mpc(args: argparse.Namespace) -> int:
         print_pointing(s.get("pointing"))
         if (ft := failures_text(s)) is not None:
             print(ft)
+        for line in fdir_lines(s):
+            print(line)
         print_limits(s.get("limits"))
         print(
             f"outputs in {out}/ (summary.json, log.jsonl, run.npz, closed_loop.png, pointing.png)"

@@ -29,6 +29,31 @@ def failures_text(s: dict) -> str | None:
     return txt
 
 
+def fdir_lines(s: dict) -> list[str]:
+    """The fault monitor's decisions and how they scored (summary "fdir"), one line each;
+    none when nothing was injected or decided."""
+    f = s.get("fdir") or {}
+    if not f.get("faults") and not f.get("detections"):
+        return []
+    out = [
+        f"  fault monitor ({f['monitor']}): {len(f['detections'])} decision(s), "
+        f"{f['false_alarms']} false alarm(s)"
+    ]
+    for row, p in zip(f["faults"], f["pointing"], strict=True):
+        where = "" if row.get("pair") is None else f" pair {row['pair']}{row.get('vane') or ''}"
+        if row["detected_t_s"] is None:
+            out.append(f"    {row['kind']}{where} at {row['t_s']:g} s: not detected")
+            continue
+        ok = "right" if row["isolated_correctly"] else f"wrong: {row['isolated_as']}"
+        back = p.get("recovered")
+        rec = "" if back is None else f"; pointing {'back' if back else 'not back'} within 1.5x"
+        out.append(
+            f"    {row['kind']}{where} at {row['t_s']:g} s: detected after "
+            f"{row['detection_delay_s']:g} s, isolated {ok}{rec}"
+        )
+    return out
+
+
 def print_step_and_limits(s: dict) -> None:
     """The controller-step and power/dT lines of a run summary (mpc and summarize)."""
     st = s["solve_time_ms"]

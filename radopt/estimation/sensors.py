@@ -209,8 +209,10 @@ class StarTracker:
         rng: np.random.Generator,
         t0_s: float,
         sun_I=None,
+        faults=None,
     ) -> None:
         self.config, self.rng, self.t0_s = config, rng, float(t0_s)
+        self.faults = faults  # radopt.fdir.PlantFaults: injected outages (plant truth)
         b = config.boresight
         self._P_cross = np.eye(3) - np.outer(b, b)
         self._b = b
@@ -239,7 +241,7 @@ class StarTracker:
                 return out
             self._k += 1
             n = self.noise_rad()  # drawn for every exposure, so outages do not shift the stream
-            if c.in_outage(t_exp):
+            if c.in_outage(t_exp) or (self.faults and self.faults.star_tracker_out(t_exp)):
                 self.n_skipped_outage += 1
                 continue
             if self._limited and c.too_fast(truth.rate_radps(t_exp)):
@@ -303,9 +305,13 @@ class FineGuidance:
 class Gyro:
     """Rate-integrating gyro (Farrenkopf model, module docstring); keeps its true bias."""
 
-    def __init__(self, config: GyroConfig, rng: np.random.Generator, t0_s: float) -> None:
+    def __init__(
+        self, config: GyroConfig, rng: np.random.Generator, t0_s: float, faults=None
+    ) -> None:
         self.config, self.rng, self.t0_s = config, rng, float(t0_s)
         self.bias_radps = np.array(config.bias_initial_radps, dtype=float)
+        self.faults = faults  # radopt.fdir.PlantFaults: bias steps (plant truth)
+        self._step_radps = np.zeros(3)  # the steps already in bias_radps
         self._scale = 1.0 + np.array(config.scale_factor_error)
         self._k = 1
         self._q_last: np.ndarray | None = None  # true attitude at the end of the last interval
@@ -333,6 +339,10 @@ class Gyro:
             t_start = self.t0_s + (self._k - 1) * c.period_s
             self._k += 1
             dt = t_end - t_start
+            if self.faults:  # a bias step at or before the interval's start
+                step = self.faults.gyro_bias_step_radps(t_start)
+                self.bias_radps = self.bias_radps + (step - self._step_radps)
+                self._step_radps = step
             q_start = self._q_last if self._q_last is not None else truth.quaternion(t_start)
             self._q_last = truth.quaternion(t_end)
             w = self.measure(q_start, self._q_last, dt)
@@ -340,10 +350,14 @@ class Gyro:
 
 
 class Thermistors:
-    """One thermistor per vane: T + sigma_K N, optionally quantised."""
+    """One thermistor per vane: T + sigma_K N, optionally quantised; faults (a
+    radopt.fdir.PlantFaults) change what a failed one reads."""
 
-    def __init__(self, config: ThermistorConfig, rng: np.random.Generator, t0_s: float) -> None:
+    def __init__(
+        self, config: ThermistorConfig, rng: np.random.Generator, t0_s: float, faults=None
+    ) -> None:
         self.config, self.rng, self.t0_s = config, rng, float(t0_s)
+        self.faults = faults
         self._k = 0
 
     def due(self, t_s: float, truth: TruthHistory) -> list[ThermistorMeasurement]:
@@ -356,6 +370,8 @@ class Thermistors:
             self._k += 1
             T = truth.temperatures_K(t)
             T = T + c.sigma_K * self.rng.normal(size=T.size)
+            if self.faults:
+                T = self.faults.thermistor_readings_K(t, T)
             if c.quantisation_K > 0:
                 T = c.quantisation_K * np.round(T / c.quantisation_K)
             out.append(ThermistorMeasurement(t, T))
@@ -369,7 +385,8 @@ class SensorSuite:
     thermistors, fine guidance: a new sensor leaves the others' streams as they were). The
     first call of sample fixes t0 (its time) for all schedules. sun_I: the Sun's inertial
     direction (star-tracker exclusion); target: t -> the attitude whose boresight the fine
-    guidance sensor's target lies along (None: no target).
+    guidance sensor's target lies along (None: no target); faults: the plant's
+    radopt.fdir.PlantFaults (thermistor, star-tracker and gyro faults), None: healthy.
     """
 
     def __init__(
@@ -380,10 +397,12 @@ class SensorSuite:
         *,
         sun_I=None,
         target=None,
+        faults=None,
     ) -> None:
         self.config, self.layout = config, layout
         self._rngs = make_rngs(seed, 4)
         self._sun_I, self._target = sun_I, target
+        self.faults = faults  # radopt.fdir.PlantFaults (plant truth) or None
         st, gy, fg = config.star_tracker, config.gyro, config.fine_guidance
         keep = st.latency_s + st.period_s + gy.period_s + config.thermistors.period_s + 1.0
         keep = max(keep, fg.latency_s + fg.period_s + gy.period_s + 1.0)
@@ -402,10 +421,11 @@ class SensorSuite:
 
     def _start(self, t0_s: float) -> None:
         c, r = self.config, self._rngs
-        self.star_tracker = StarTracker(c.star_tracker, r[0], t0_s, self._sun_I)
-        self.gyro = Gyro(c.gyro, r[1], t0_s)
+        fl = self.faults
+        self.star_tracker = StarTracker(c.star_tracker, r[0], t0_s, self._sun_I, fl)
+        self.gyro = Gyro(c.gyro, r[1], t0_s, fl)
         if self.layout.thermal:
-            self.thermistors = Thermistors(c.thermistors, r[2], t0_s)
+            self.thermistors = Thermistors(c.thermistors, r[2], t0_s, fl)
         if c.fine_guidance.enabled:
             self.fine_guidance = FineGuidance(c.fine_guidance, r[3], t0_s, self._target)
 

@@ -31,11 +31,12 @@ SIGMA_FLOOR_K = 1e-6
 """Smallest thermistor 1-sigma the filter uses (keeps R positive definite), K."""
 
 
-def thermal_step_function(model: AttitudeModel) -> ca.Function:
-    """CasADi Function (T, u, p, h) -> (T+, dT+/dT): one RK4 step of the thermal part.
+def thermal_step_function(model: AttitudeModel, *, with_inputs: bool = False) -> ca.Function:
+    """CasADi Function (T, u, p, h) -> (T+, dT+/dT[, dT+/du]): one RK4 step of the thermal part.
 
     T (2n) vane temperatures [T_a, T_b] in K, u the model's controls, p the parameter vector,
-    h the step in s.
+    h the step in s. with_inputs adds B = dT+/du (K/A for currents), for the fault filter
+    (radopt.fdir), which estimates the currents the TEDs really carry.
     """
     lay = model.layout
     if not lay.thermal:
@@ -53,12 +54,13 @@ def thermal_step_function(model: AttitudeModel) -> ca.Function:
     x_next = step(lay.pack(q, w, T[:n], T[n:]), u, p, h)[0]
     T_next = x_next[lay.T]
     A = ca.jacobian(T_next, T)
+    outputs = [T_next, A] + ([ca.jacobian(T_next, u)] if with_inputs else [])
     return ca.Function(
         "thermal_rk4",
         [T, u, p, h],
-        [T_next, A],
+        outputs,
         ["T", "u", "p", "h"],
-        ["T_next", "A"],
+        ["T_next", "A"] + (["B"] if with_inputs else []),
     )
 
 

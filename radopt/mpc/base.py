@@ -108,7 +108,12 @@ class Controller:
         raise NotImplementedError
 
     def set_failed(self, failed: list[int]) -> None:  # noqa: B027 - optional hook
-        """Pairs that no longer respond (their currents are forced to zero by the plant)."""
+        """Pairs that no longer respond to their commands (the supervisor sends them zero)."""
+
+    def set_failed_currents(self, currents_A: dict[int, float]) -> None:  # noqa: B027
+        """The currents failed pairs carry whatever is commanded (a stuck TED: its current;
+        an open one: 0), A, as the fault monitor found them. A controller that predicts the
+        vane temperatures flies the failed pairs at these."""
 
     def set_environment(self, params) -> None:
         """The model parameters (radopt.dynamics.params.ModelParams) of this moment of the

@@ -341,8 +341,12 @@ class FullNMPC(Controller):
         return v, status
 
     def set_failed(self, failed: list[int]) -> None:
-        """Failed pairs get zero current in the plan."""
+        """Failed pairs get zero current in the plan (or the one set_failed_currents gave)."""
         self.failed = sorted(set(failed))
+
+    def set_failed_currents(self, currents_A: dict[int, float]) -> None:
+        """A failed pair's current in the plan: what it carries (a stuck TED), A."""
+        self.failed_currents_A = {int(j): float(i) for j, i in currents_A.items()}
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
         ub = np.tile(self._vmax, (self.H, 1))
@@ -350,6 +354,10 @@ class FullNMPC(Controller):
         if self.failed:
             lb[:, self.failed] = 0.0
             ub[:, self.failed] = 0.0
+            stuck = getattr(self, "failed_currents_A", {})
+            for j in self.failed:  # the plan flies a stuck TED at its current
+                v = stuck.get(j, 0.0) / self.s.current_scale_A
+                lb[:, j] = ub[:, j] = float(np.clip(v, -self._vmax[j], self._vmax[j]))
         # CasADi vec() is column-major over (nu, H): stage by stage
         return lb.ravel(), ub.ravel()
 

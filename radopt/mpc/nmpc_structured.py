@@ -33,7 +33,6 @@ condensed QP of FullNMPC with the states kept: same solution (tests/test_nmpc_st
 from __future__ import annotations
 
 import dataclasses
-import functools
 from contextlib import nullcontext
 from pathlib import Path
 
@@ -57,6 +56,7 @@ from radopt.mpc.nmpc import (
     stage_terms,
 )
 from radopt.status import SolveStatus, status_from_daqp
+from radopt.threads import single_thread as _one_thread
 
 QP_SOLVERS = ("auto", "condensed", "ipm", "hpipm")
 AUTO_CONDENSED_MAX_HORIZON = 20
@@ -88,19 +88,6 @@ SYMBOLIC_SETTINGS = (
 )
 """NmpcSettings fields (with `knudsen`) that are inputs of the compiled stage function; the
 others (horizon, substeps) shape it."""
-
-
-@functools.lru_cache(maxsize=1)
-def _threadpools():
-    """The process's BLAS/OpenMP pools (found once: the search costs ~0.7 ms a step)."""
-    from threadpoolctl import ThreadpoolController
-
-    return ThreadpoolController()
-
-
-def _single_thread():
-    """Context that keeps BLAS/OpenMP on one thread for the step's linear algebra."""
-    return _threadpools().limit(limits=1)
 
 
 class StructuredNMPC(FullNMPC):
@@ -729,7 +716,7 @@ class StructuredNMPC(FullNMPC):
         }
 
     def _rti_step(self, v0, P, lb, ub, info: dict) -> tuple[np.ndarray, SolveStatus]:
-        ctx = _single_thread() if self._single_thread else nullcontext()
+        ctx = _one_thread() if self._single_thread else nullcontext()
         with ctx:
             dv, b = None, None
             status = SolveStatus.OPTIMAL

@@ -83,6 +83,7 @@ def summarize_log(path: str | Path) -> dict:
     rows: list[dict] = []
     header: dict = {}
     last: dict = {}  # the end record
+    fdir_events: list[dict] = []
     skipped = 0
     with open(path, errors="replace") as fh:
         for line in fh:
@@ -98,6 +99,8 @@ def summarize_log(path: str | Path) -> dict:
                 header = d
             elif isinstance(d, dict) and d.get("end"):
                 last = d
+            elif isinstance(d, dict) and isinstance(d.get("fdir"), dict):
+                fdir_events.append(d["fdir"])  # a fault monitor's decision (radopt.fdir)
             elif _usable_row(d):
                 rows.append(d)
             else:
@@ -149,4 +152,5 @@ def summarize_log(path: str | Path) -> dict:
         "solve_time_ms": time_stats(times),
         "peak_power_W": float(max(r["power_W"] for r in rows)) if rows else None,
         "max_abs_dT_K": float(max(r["max_abs_dT_K"] for r in rows)) if rows else None,
+        "fdir_events": fdir_events,
     }

@@ -22,6 +22,9 @@ from radopt.dynamics.plant import Plant
 from radopt.dynamics.quaternion import attitude_error_small_rad
 from radopt.errors import InputError, PlantError
 from radopt.estimation.rotation import attitude_errors_rad
+from radopt.fdir.faults import faults_of_failures
+from radopt.fdir.injection import PlantFaults
+from radopt.fdir.report import fdir_report
 from radopt.jsonio import write_json
 from radopt.mpc.base import Controller
 from radopt.mpc.progress import progress_bar
@@ -155,6 +158,12 @@ class FailureSchedule:
         return changed
 
 
+def make_plant_faults(sc: MpcScenario) -> PlantFaults:
+    """The plant's faults of a scenario: its [[faults]] and its failures (TEDs open)."""
+    faults = tuple(sc.faults) + faults_of_failures(sc.failures)
+    return PlantFaults(faults, sc.model.layout.n_pairs, seed=sc.seed)
+
+
 def log_row(
     sc: MpcScenario, k: int, t_s: float, x: np.ndarray, cmd: Command, params, point: float
 ) -> dict:
@@ -183,10 +192,14 @@ def run_closed_loop(
     out_dir: str | Path | None = None,
     progress: bool = True,
     backup: Controller | None = None,
+    plant_faults: PlantFaults | None = None,
 ) -> RunOutput:
     """Fly the scenario with the named controller; stream log.jsonl to out_dir if given.
 
     backup: the supervisor's last-resort controller (default: a new make_backup(sc)).
+    plant_faults: the plant's faults (default make_plant_faults(sc): the scenario's
+    [[faults]] and failures). They act on the plant and its sensors only; with the estimator
+    the flight software's FaultMonitor finds them from the readings (radopt.fdir).
 
     Built from parts a user can recombine (docs/mpc.md shows a loop written by hand):
     make_sensing (sensors + estimator, or the truth: what the controller sees),
@@ -198,9 +211,19 @@ def run_closed_loop(
     if progress:  # before the build (the full NMPC takes seconds): a "building" stage
         label = f"{sc.name}/{controller if isinstance(controller, str) else controller.name}"
         bar = progress_bar(k_steps, f"{label}: building controller")
+    if plant_faults is None:  # the plant's truth: the one reader of the scenario's faults
+        plant_faults = make_plant_faults(sc)
+    events: list[dict] = []  # the fault monitor's decisions, also streamed to the log
+    log = None
+
+    def log_event(e: dict) -> None:
+        events.append(e["fdir"])
+        if log is not None:
+            log.write(e)
+
     try:
         sup = make_supervisor(sc, controller, backup)
-        sensing = make_sensing(sc)
+        sensing = make_sensing(sc, plant_faults, log=log_event)
         plant = Plant(sc.model, sc.plant_params, dt_s=sc.dt_s)
     except BaseException:
         if bar is not None:
@@ -208,7 +231,12 @@ def run_closed_loop(
         raise
     if bar is not None:
         bar.set_description(f"{sc.name}/{sup.controller.name}")
-    failures = FailureSchedule(sc.failures)
+    monitor = getattr(sensing, "monitor", None)
+    # estimator truth: the controllers see the plant's true state, its TEDs included, so the
+    # supervisor is told of a TED fault when it happens; with the estimator only the fault
+    # monitor tells it ([fdir] monitor = false: nobody does)
+    oracle = sc.estimator.type == "truth"
+    failures = FailureSchedule(plant_faults.ted_onsets()) if oracle else None
     in_orbit, env_prev = sc.orbit is not None, None
     housing = make_housing(sc)  # the faces' housings (sinks) in orbit, if modelled
     lay = sc.model.layout
@@ -218,12 +246,12 @@ def run_closed_loop(
     X[0] = x
     U = np.zeros((k_steps, nu))
     u_sent = np.zeros(nu)  # the last command sent (in effect until the new one lands)
+    i_prev = np.zeros(nu)  # the currents the TEDs carried for it (faults act here)
     point = np.zeros(k_steps + 1)
     solve_ms = np.full(k_steps, np.nan)
     fallbacks: list = []
     out = Path(out_dir) if out_dir is not None else None
     build = getattr(sup.controller, "build_info", None)  # e.g. whether the stage is compiled
-    log = None
     if out is not None:
         header = {
             "scenario": sc.name,
@@ -240,8 +268,9 @@ def run_closed_loop(
     try:
         for k in range(k_steps):
             t = k * sc.dt_s
-            if failures.due(t):
-                sup.set_failed(failures.failed)
+            if failures is not None and failures.due(t):  # the truth, TEDs included
+                carried = plant_faults.currents_A(t, np.zeros(nu))
+                sup.set_failed(failures.failed, {j: carried[j] for j in failures.failed})
             if in_orbit:  # the environment of this step, as the flight software knows it
                 now = sc.model_params_at(t)
                 if housing is not None:  # the sinks as the housings' thermistors read them
@@ -254,6 +283,9 @@ def run_closed_loop(
                 env_prev = now
             with InterruptGuard():  # a signal inside the estimator's CasADi calls stops the run
                 x_seen = sensing.observe(t, x, u_sent)
+            if monitor is not None and monitor.changed:  # the flight software's own finding
+                monitor.changed = False
+                sup.set_failed(monitor.failed_pairs, monitor.known_currents_A)
             cmd = quantise_command(sup.step(x_seen, t, sc.reference_at(t), nu), sc.current_step_A)
             solve_ms[k] = cmd.result.solve_time_ms
             if cmd.fallback is not None:
@@ -263,12 +295,13 @@ def run_closed_loop(
             if housing is not None:
                 offsets = housing.plant_offsets_K(params.sink_temperature_K)
                 params = params.with_(face_sink_offset_K=offsets)
+            i_new = plant_faults.currents_A(t, cmd.currents_A) if plant_faults else cmd.currents_A
             try:
-                x = apply_command(plant, x, u_sent, cmd.currents_A, sc.command_latency_s, params)
+                x = apply_command(plant, x, i_prev, i_new, sc.command_latency_s, params)
             except PlantError as exc:  # the run ends here, marked failed (never a score)
                 stop = f"step {k} (t = {t:g} s): {exc}"
                 break
-            u_sent = cmd.currents_A
+            u_sent, i_prev = cmd.currents_A, i_new
             if housing is not None:
                 housing.step(lay.quaternion(X[k]), t, sc.dt_s)
             X[k + 1] = x
@@ -277,7 +310,7 @@ def run_closed_loop(
             if log is not None:
                 with InterruptGuard():  # CasADi output evaluation, as above
                     row = log_row(sc, k, t + sc.dt_s, x, cmd, params, float(point[k + 1]))
-                row["failed"] = list(failures.failed)
+                row["failed"] = list(sup.failed)
                 e = getattr(sensing, "last", None)
                 if e is not None:
                     err = attitude_error_small_rad(lay.quaternion(e.x), lay.quaternion(X[k]))
@@ -326,8 +359,9 @@ def run_closed_loop(
         sensing,
         error=stop,
         interrupted=interrupted is not None,
-        failed=failures.failed,
+        failed=list(sup.failed),
         controller_build=build,
+        fdir=(plant_faults, events, monitor),
         housing_K=None if housing is None else np.asarray(housing.history_K[: done + 1]),
     )
     if interrupted is not None:
@@ -386,8 +420,12 @@ def finish_run(
     failed: list[int] | None = None,
     controller_build: dict | None = None,
     housing_K: np.ndarray | None = None,
+    fdir: tuple | None = None,
 ) -> RunOutput:
     """Outputs along the run, its summary and, with out, summary.json, run.npz and the plots.
+
+    fdir: (PlantFaults, the monitor's events, the FaultMonitor or None) for the summary's
+    "fdir" block (radopt.fdir.report).
 
     housing_K: the faces' housing temperatures (samples, 6) K in orbit with housing =
     "lumped": the plant's sinks at each sample.
@@ -443,6 +481,9 @@ def finish_run(
     summary["command_latency_s"] = sc.command_latency_s
     summary["environment"] = environment_report(sc, t_s, ys, X, housing_K)
     summary["controller_build"] = controller_build
+    if fdir is None:  # a loop written by hand: no faults it knows of
+        fdir = (None, [], None)
+    summary["fdir"] = fdir_report(sc, fdir[0], fdir[1], fdir[2], t_s, point)
     summary["limits"] = getattr(sc, "limits", None) or None  # in force, and where from
     summary["provenance"] = provenance(getattr(sc, "input_files", ()), sc.seed)
     broken = limit_excess(sc, ys["power_W"][:, 0], ys["dT_K"], U) if len(U) else None

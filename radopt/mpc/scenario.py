@@ -25,6 +25,8 @@ from radopt.estimation.config import (
     read_sensor_config,
 )
 from radopt.estimation.control_filter import ControlFilterConfig
+from radopt.fdir.faults import FAULT_KEYS, Fault, read_fault
+from radopt.fdir.settings import FdirSettings
 from radopt.log import logger
 from radopt.mpc.base import Reference
 from radopt.mpc.guidance import DirectionGuidance, GroundTargetGuidance, NadirGuidance
@@ -68,6 +70,7 @@ def settings_tables() -> tuple[type[Settings], ...]:
         TorqueSettings,
         ControlFilterConfig,
         PointingSettings,
+        FdirSettings,
     )
 
 
@@ -216,7 +219,10 @@ class MpcScenario(Settings):
         doc_default="[0, duration_s]",
     )
     dt_s: float = setting(1.0, "control interval", "s", lo=1e-3, hi=100.0)
-    failures: tuple[tuple[float, int], ...] = ()  # (time s, pair), sorted
+    failures: tuple[tuple[float, int], ...] = ()  # (time s, pair), sorted: TEDs open
+    # [[faults]]: the plant's faults (plant truth: only radopt.fdir.PlantFaults reads them)
+    faults: tuple[Fault, ...] = ()
+    fdir: FdirSettings = field(default_factory=FdirSettings)
     noise_attitude_arcsec: float = setting(
         0.0,
         "white attitude noise (truth sensing)",
@@ -342,6 +348,7 @@ def _scenario_keys() -> dict[str, Key]:
         **{k: v for k, v in own.items() if k.startswith("sensors.")},
         "failures.t_s": Key("number", "time the pair fails (at most duration_s)", "s", 0.0, 1e6),
         "failures.pair": Key("integer", "index of the failed pair (0 .. pairs - 1)", "", 0, 10_000),
+        **FAULT_KEYS,
         **LIMIT_KEYS,
         **{k: v for k, v in own.items() if k.startswith("actuator.")},
         **OrbitSettings.keys(),
@@ -389,6 +396,8 @@ def load_scenario(
             "sensors",
             "estimator",
             "failures",
+            "faults",
+            "fdir",
             "nmpc",
             "pd",
             "torque",
@@ -531,6 +540,16 @@ def load_scenario(
         if t_f > file_dur:
             raise f.fail("t_s", f"{t_f!r} s is after the end of the run ({file_dur:g} s)")
         fails.append((t_f, pair))
+    faults = [
+        read_fault(f, sc.n_pairs, file_dur)
+        for f in (root.items("faults") if root.has("faults") else [])
+    ]
+    for i, fl in enumerate(faults):
+        if est_cfg.type == "truth" and not fl.is_ted:
+            raise InputError(
+                f"{root.fname}: faults[{i}].kind: {fl.kind!r} acts on a sensor, which the "
+                f"'truth' estimator does not read ([estimator] type = 'mekf' flies the sensors)"
+            )
     kn = lim.key(KEYS, "limits.knudsen")
     if not kn[0] < kn[1]:
         raise lim.fail("knudsen", f"need low < high, got {kn.tolist()}")
@@ -607,6 +626,8 @@ def load_scenario(
         noise_rate_radps=sen.key(KEYS, "sensors.rate_noise_radps"),
         delay_steps=sen.key(KEYS, "sensors.delay_steps"),
         failures=tuple(sorted(fails)),
+        faults=tuple(sorted(faults, key=lambda f: f.t_s)),
+        fdir=FdirSettings.read(root.sub("fdir", required=False)),
         nmpc=nmpc,
         pd=PdSettings.read(root.sub("pd", required=False)),
         torque=TorqueSettings.read(

@@ -26,6 +26,8 @@ from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
 from radopt.estimation import AttitudeEstimator, EstimationRecorder, SensorSuite
 from radopt.estimation.control_filter import ControlFilter, ControlFilterConfig
 from radopt.estimation.rotation import quat_exp
+from radopt.estimation.sensors import StarTrackerMeasurement, ThermistorMeasurement
+from radopt.fdir.monitor import FaultMonitor
 from radopt.units import ARCSEC_RAD
 
 
@@ -86,10 +88,12 @@ class EstimatedSensing:
         *,
         command_latency_s: float = 0.0,
         control_filter=None,
+        monitor=None,
     ):
         self.suite, self.est, self.recorder = suite, estimator, recorder
         self.latency_s = float(command_latency_s)
         self.control_filter = control_filter
+        self.monitor = monitor  # radopt.fdir.FaultMonitor (flight software) or None
         self.last = None  # the last StateEstimate (at the sample time)
         self._t_prev: float | None = None
         self.control_history: list = []  # (t, q the controller saw, q true) with a filter
@@ -100,10 +104,37 @@ class EstimatedSensing:
         self.est.set_environment(params)
         if self.control_filter is not None:
             self.control_filter._p = params.to_vector()
+        if self.monitor is not None:
+            self.monitor.set_environment(params)
+
+    def _watch(self, t_s: float, meas: list, u_applied):
+        """The fault monitor's look at this step's measurements (in place: an isolated
+        thermistor's reading becomes the fault filter's estimate of its vane, which carries
+        the heat biases it learnt); the currents the filters then predict with (an isolated
+        TED at the current it was found to carry)."""
+        mon = self.monitor
+        u = np.zeros(self.est.model.nu) if u_applied is None else np.asarray(u_applied, float)
+        for k, m in enumerate(meas):
+            if isinstance(m, ThermistorMeasurement):
+                mon.on_thermistors(m.t_s, m.T_K, u)
+                if mon.dropped_thermistors:  # such a vane is flown on the fault filter's model
+                    T = m.T_K.copy()
+                    i = mon.dropped_thermistors
+                    T[i] = mon.filter.T_K[i]
+                    meas[k] = ThermistorMeasurement(m.t_s, T)
+        mon.on_star_tracker(t_s, any(isinstance(m, StarTrackerMeasurement) for m in meas))
+        if u_applied is None or not mon.known_currents_A:
+            return u_applied
+        u = u.copy()
+        for j, i in mon.known_currents_A.items():
+            u[j] = i
+        return u
 
     def observe(self, t_s: float, x_true: np.ndarray, u_applied=None) -> np.ndarray:
         """Measurements due by t_s into the estimator; the state the controller acts on."""
         meas = self.suite.sample(t_s, x_true)
+        if self.monitor is not None:
+            u_applied = self._watch(t_s, meas, u_applied)
         e = self.est.update(t_s, meas, u_applied, x_true=x_true)
         self.last = e
         x = e.x
@@ -127,8 +158,13 @@ class EstimatedSensing:
         return x
 
 
-def make_sensing(sc):
-    """The sensing a closed-loop scenario asks for ([sensors], [estimator], its seed)."""
+def make_sensing(sc, plant_faults=None, log=None):
+    """The sensing a closed-loop scenario asks for ([sensors], [estimator], its seed).
+
+    plant_faults: the plant's radopt.fdir.PlantFaults, which its sensors act out (plant side);
+    the flight software's FaultMonitor ([fdir], on the thermal actuator with the estimator)
+    sees them only through the readings. log: a callable taking each of its events.
+    """
     if sc.estimator.type == "truth":
         return Sensing(
             sc.model.layout,
@@ -154,7 +190,7 @@ def make_sensing(sc):
             k = tl.index(t_s)
             return tl.sun_I[k] if tl.lit[k] > 0 else None
 
-    suite = SensorSuite(sc.sensors, lay, plant_seq, sun_I=sun, target=target)
+    suite = SensorSuite(sc.sensors, lay, plant_seq, sun_I=sun, target=target, faults=plant_faults)
     # the filter starts from a guess drawn from its own initial covariance, not from the truth
     d = np.random.default_rng(init_seq).normal(size=3) * sc.estimator.initial_attitude_sigma_rad
     q_guess = quat_multiply(lay.quaternion(sc.x0), quat_exp(d))
@@ -171,6 +207,17 @@ def make_sensing(sc):
         P0 = np.eye(3) * sc.estimator.initial_attitude_sigma_rad**2
         sig_w = sc.sensors.gyro.arw_rad_per_sqrt_s / np.sqrt(sc.sensors.gyro.period_s)
         cf = ControlFilter(sc.model, sc.controller_params, x_guess, P0, sig_w, cfg)
+    monitor = None
+    if lay.thermal and sc.fdir.monitor:
+        T0 = np.concatenate([lay.T_a_K(x_guess), lay.T_b_K(x_guess)])
+        monitor = FaultMonitor(
+            sc.model, sc.controller_params, T0, sc.sensors.thermistors, sc.fdir, log=log
+        )
     return EstimatedSensing(
-        suite, est, rec, command_latency_s=sc.command_latency_s, control_filter=cf
+        suite,
+        est,
+        rec,
+        command_latency_s=sc.command_latency_s,
+        control_filter=cf,
+        monitor=monitor,
     )

@@ -52,12 +52,16 @@ class CommandSupervisor:
         self._plan_age = 0
         self._k = 0
 
-    def set_failed(self, failed: list[int]) -> None:
-        """Tell both controllers which pairs no longer respond."""
+    def set_failed(self, failed: list[int], currents_A: dict[int, float] | None = None) -> None:
+        """Tell both controllers which pairs no longer respond, and (currents_A) what the
+        failed ones carry whatever is commanded (a stuck TED's current), A."""
         self.failed = sorted(set(failed))
-        self.controller.set_failed(self.failed)
-        if self.backup is not None:
-            self.backup.set_failed(self.failed)
+        for c in (self.controller, self.backup):
+            if c is None:
+                continue
+            c.set_failed(self.failed)
+            if currents_A is not None:
+                c.set_failed_currents(currents_A)
 
     def set_environment(self, params) -> None:
         """Give both controllers the model parameters of this moment of the orbit."""

@@ -192,7 +192,10 @@ class _TorqueLevelBase(Controller):
         # a reference turning at w_ref needs w_ref x J w_ref to keep turning: fed forward
         # (as a disturbance to cancel, with the sign of one)
         d_ff = -ref.feedforward_torque_Nm(self.J)
-        return e, w - ref.w_radps, d_srp + d_res + d_ff
+        # a failed pair's torque (a stuck TED keeps its vanes apart) is not the allocator's to
+        # give: cancelled as a disturbance by the pairs that still respond
+        d_fail = self.B[:, self.failed] @ lay.dT_K(x_meas)[self.failed] if self.failed else 0.0
+        return e, w - ref.w_radps, d_srp + d_res + d_ff + d_fail
 
 
 class PDController(_TorqueLevelBase):

@@ -84,11 +84,66 @@ def _read(path: Path) -> tuple[dict, str]:
         raise InputError(f"{path.name}: not valid TOML: {exc}") from None
 
 
+BASE_DEPTH_MAX = 8
+"""Deepest chain of [problem] base files (a longer one is taken for a cycle)."""
+
+
+def _merged(base: dict, over: dict) -> dict:
+    """base with over's tables merged in, table by table; any other value of over (a number,
+    a list, an array of tables such as [[faults]]) replaces base's."""
+    out = dict(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _merged(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def with_base(data: dict, path: Path, depth: int = 0) -> dict:
+    """A problem file's data over its [problem] base's: ``base = "hold_srp.toml"`` (a file
+    beside this one, or a shipped name) gives every table this file does not set, table by
+    table; the base's spacecraft is kept where it is (its path made absolute)."""
+    pr = data.get("problem")
+    if not isinstance(pr, dict) or "base" not in pr:
+        return data
+    name = pr["base"]
+    if not isinstance(name, str) or not name:
+        raise InputError(f"{path.name}: problem.base: expected a file name, got {name!r}")
+    if depth >= BASE_DEPTH_MAX:
+        raise InputError(
+            f"{path.name}: problem.base: more than {BASE_DEPTH_MAX} files deep (a cycle?)"
+        )
+    beside = path.parent / name
+    if beside.is_file():
+        bpath = beside
+    else:  # a shipped name (looked up by file name: the listing itself reads bases)
+        stem = Path(name).stem
+        found = sorted(p for p in PROBLEMS_DIR.rglob("*.toml") if p.stem == stem)
+        if not found:
+            raise InputError(
+                f"{path.name}: problem.base: {name!r} is neither a file beside it nor a "
+                f"shipped name (radopt problems list)"
+            )
+        bpath = found[0]
+    bdata, _ = _read(bpath)
+    bdata = with_base(bdata, bpath, depth + 1)
+    bpr = bdata.get("problem")
+    if isinstance(bpr, dict):
+        sc = bpr.get("spacecraft", DEFAULT_SPACECRAFT_REF)
+        if isinstance(sc, str) and (bpath.parent / sc).is_file():
+            bpr["spacecraft"] = str((bpath.parent / sc).resolve())
+    merged = _merged(bdata, data)
+    merged["problem"] = {k: v for k, v in merged["problem"].items() if k != "base"}
+    return merged
+
+
 def list_problems() -> list[ProblemInfo]:
     """Every shipped file, spacecraft first, then by kind and name."""
     out = []
     for path in sorted(PROBLEMS_DIR.rglob("*.toml")):
         data, text = _read(path)
+        data = with_base(data, path)
         out.append(ProblemInfo(path.stem, _kind(data), _description(text), path))
     order = {k: i for i, k in enumerate(KINDS)}
     return sorted(out, key=lambda p: (order.get(p.kind, len(KINDS)), p.name))
