@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from radopt.campaign.metrics import metrics_of
 from radopt.cli import main
 from radopt.errors import InputError
 from radopt.estimation.thermal_filter import ThermalFilter
@@ -22,6 +23,7 @@ from radopt.fdir.fault_filter import FaultFilter
 from radopt.fdir.faults import Fault
 from radopt.fdir.injection import PlantFaults
 from radopt.fdir.monitor import thresholds
+from radopt.mpc.run_log import summarize_log
 from radopt.mpc.runner import run_closed_loop
 from radopt.mpc.scenario import load_scenario
 
@@ -279,3 +281,9 @@ def test_the_cli_reports_the_fdir_block_and_logs_each_decision(tmp_path, capsys)
     events = [r["fdir"] for r in rows if "fdir" in r]
     assert [e["event"] for e in events] == ["detected", "isolated"]
     assert events[0]["pair"] == 5 and events[0]["vane"] == "a" and events[0]["t_s"] == 40.0
+    assert str(out / "fdir.png") in d["figures"] and (out / "fdir.png").stat().st_size > 0
+    assert summarize_log(out / "log.jsonl")["fdir_events"] == events  # the log alone says it
+    # a campaign's table columns of the run
+    m = metrics_of(d)
+    assert (m["fdir.false_alarms"], m["fdir.decisions"], m["fdir.missed"]) == (0.0, 1.0, 0.0)
+    assert m["fdir.isolated_share"] == 1.0 and m["fdir.detection_delay_max_s"] == 0.0

@@ -10,38 +10,68 @@ import pytest
 
 from radopt.dynamics.plant import Plant
 from radopt.mpc.base import Reference, StepResult, StepStatus
-from radopt.mpc.runner import FailureSchedule, apply_command, make_supervisor, run_closed_loop
+from radopt.fdir.faults import Fault
+from radopt.mpc.runner import (
+    FailureSchedule,
+    apply_command,
+    make_plant_faults,
+    make_supervisor,
+    run_closed_loop,
+)
 from radopt.mpc.scenario import load_scenario
 from radopt.mpc.sensing import Sensing, make_sensing
 
 
 def _hand_loop(sc, controller):
     sup = make_supervisor(sc, controller)
-    sensing = make_sensing(sc)
+    faults = make_plant_faults(sc)  # the plant's (its sensors act them out)
+    sensing = make_sensing(sc, faults)
+    monitor = getattr(sensing, "monitor", None)  # the flight software's fault monitor
     plant = Plant(sc.model, sc.plant_params, dt_s=sc.dt_s)
-    failures = FailureSchedule(sc.failures)
-    x, u_sent = sc.x0.copy(), np.zeros(sc.model.nu)
+    told = FailureSchedule(faults.ted_onsets()) if sc.estimator.type == "truth" else None
+    x, u_sent, i_prev = sc.x0.copy(), np.zeros(sc.model.nu), np.zeros(sc.model.nu)
     X = [x]
     for k in range(int(round(sc.duration_s / sc.dt_s))):
         t = k * sc.dt_s
-        if failures.due(t):
-            sup.set_failed(failures.failed)
-        cmd = sup.step(sensing.observe(t, x, u_sent), t, sc.reference_at(t), sc.model.nu)
+        if told is not None and told.due(t):  # the truth estimator's oracle
+            carried = faults.currents_A(t, np.zeros(sc.model.nu))
+            sup.set_failed(told.failed, {j: carried[j] for j in told.failed})
+        x_seen = sensing.observe(t, x, u_sent)
+        if monitor is not None and monitor.changed:
+            monitor.changed = False
+            sup.set_failed(monitor.failed_pairs, monitor.known_currents_A)
+        cmd = sup.step(x_seen, t, sc.reference_at(t), sc.model.nu)
+        i_new = faults.currents_A(t, cmd.currents_A)  # what the TEDs carry
         params = sc.disturbances.params_at(sc.plant_params, t)
-        x = apply_command(plant, x, u_sent, cmd.currents_A, sc.command_latency_s, params)
-        u_sent = cmd.currents_A
+        x = apply_command(plant, x, i_prev, i_new, sc.command_latency_s, params)
+        u_sent, i_prev = cmd.currents_A, i_new
         X.append(x)
     return np.array(X)
 
 
-@pytest.mark.parametrize(("estimator", "latency_s"), [("truth", 0.0), ("mekf", 0.3)])
-def test_hand_written_loop_equals_run_closed_loop(estimator, latency_s):
-    sc = load_scenario("problems/hold_srp.toml", duration_s=20.0, estimator=estimator)
-    sc = dataclasses.replace(sc, command_latency_s=latency_s)
+@pytest.mark.parametrize(
+    ("estimator", "latency_s", "fault"),
+    [
+        ("truth", 0.0, None),
+        ("mekf", 0.3, None),
+        ("mekf", 0.0, Fault(5.0, "thermistor_bias", pair=3, vane="b", value=0.1)),
+        ("mekf", 0.0, Fault(5.0, "ted_stuck", pair=3, value=0.03)),
+    ],
+)
+def test_hand_written_loop_equals_run_closed_loop(estimator, latency_s, fault):
+    """The runner is its parts, faults included: a thermistor dropped at once (the bias is
+    20 sigma), a stuck TED dropped within seconds, both found by the monitor alone."""
+    dur = 20.0 if fault is None else 40.0  # a TED's mode is decided 20 s after its detection
+    sc = load_scenario("problems/hold_srp.toml", duration_s=dur, estimator=estimator)
+    sc = dataclasses.replace(
+        sc, command_latency_s=latency_s, faults=() if fault is None else (fault,)
+    )
     run = run_closed_loop(sc, "torque", progress=False)
     X = _hand_loop(sc, "torque")
     np.testing.assert_array_equal(X, run.x)
     assert (run.summary["estimation"] is None) == (estimator == "truth")
+    if fault is not None:  # found and isolated (so the loops agree on a run where it acted)
+        assert run.summary["fdir"]["isolated_correctly"] == [True], run.summary["fdir"]
     if latency_s > 0:  # the latency really acts: without it the trajectory differs
         run0 = run_closed_loop(
             dataclasses.replace(sc, command_latency_s=0.0), "torque", progress=False

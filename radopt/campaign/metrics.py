@@ -43,6 +43,28 @@ def _norm(*path: str) -> Callable[[dict], float | None]:
     return f
 
 
+def _fdir(what: str) -> Callable[[dict], float | None]:
+    """A number from the run's fault-monitor block (radopt.fdir.report)."""
+
+    def f(s: dict) -> float | None:
+        b = s.get("fdir") or {}
+        if what == "decisions":
+            return float(len(b.get("detections") or []))
+        if what == "false_alarms":
+            v = b.get("false_alarms")
+            return None if v is None else float(v)
+        delays = b.get("detection_delay_s") or []
+        if what == "missed":
+            return float(sum(d is None for d in delays))
+        if what == "detection_delay_max_s":
+            found = [d for d in delays if d is not None]
+            return max(found) if found else None
+        ok = b.get("isolated_correctly") or []
+        return float(np.mean(ok)) if ok else None  # isolated_share
+
+    return f
+
+
 METRICS: dict[str, tuple[Callable[[dict], float | None], str]] = {
     "pointing_rms_arcsec": (_get("pointing_rms_arcsec"), "true pointing RMS over the hold window"),
     "pointing_max_arcsec": (
@@ -69,6 +91,20 @@ METRICS: dict[str, tuple[Callable[[dict], float | None], str]] = {
     "final_rate_radps": (_norm("final_rate_radps"), "body-rate magnitude at the end"),
     "solve_time_median_ms": (_get("solve_time_ms", "median"), "median controller step (timing)"),
     "solve_time_max_ms": (_get("solve_time_ms", "max"), "slowest controller step (timing)"),
+    "fdir.false_alarms": (
+        _fdir("false_alarms"),
+        "fault-monitor decisions no injected fault explains",
+    ),
+    "fdir.decisions": (_fdir("decisions"), "fault-monitor isolation decisions"),
+    "fdir.missed": (_fdir("missed"), "injected faults the monitor did not find"),
+    "fdir.detection_delay_max_s": (
+        _fdir("detection_delay_max_s"),
+        "longest detection delay of the run's injected faults, s",
+    ),
+    "fdir.isolated_share": (
+        _fdir("isolated_share"),
+        "share of the run's injected faults isolated to the right pair, vane and mode",
+    ),
 }
 """Metric name -> (reader of a run summary, meaning)."""
 

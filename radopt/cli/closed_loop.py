@@ -92,7 +92,9 @@ def cmd_mpc(args: argparse.Namespace) -> int:
             print(line)
         print_limits(s.get("limits"))
         print(
-            f"outputs in {out}/ (summary.json, log.jsonl, run.npz, closed_loop.png, pointing.png)"
+            f"outputs in {out}/ (summary.json, log.jsonl, run.npz, closed_loop.png, pointing.png"
+            + (", fdir.png" if any(str(f).endswith("fdir.png") for f in s["figures"]) else "")
+            + ")"
         )
     if s.get("status") == "plant_failed":
         raise PlantError(s["error"])

@@ -97,6 +97,11 @@ class FaultMonitor:
         self._pending_ted: dict[int, float] = {}  # pair -> detection time (mode undecided)
         self._pending_th: dict[int, list] = {}  # thermistor -> readings since its detection
         self.changed = False  # the failed pairs or the thermistors in use changed
+        # the test statistics at every reading, for the figure (radopt.fdir.plots)
+        self.trace_t_s: list[float] = []
+        self.trace_ted: list[np.ndarray] = []  # per pair: max(|delta|/sigma, |kappa|/sigma)
+        self.trace_nu: list[np.ndarray] = []  # per thermistor: |nu|
+        self.trace_var: list[np.ndarray] = []  # per thermistor: sum of nu^2 over the window
         self._t_star: float | None = None  # last star-tracker arrival
         self.star_tracker_out = False
 
@@ -161,6 +166,12 @@ class FaultMonitor:
             nu = f.update(y)
             self._nu2[-1] = nu**2
         self._test_teds(t_s, nu)
+        self.trace_t_s.append(t_s)
+        self.trace_ted.append(self._stats[-1][1].astype(np.float32))
+        self.trace_nu.append(np.abs(nu).astype(np.float32))
+        full = len(self._nu2) == self._nu2.maxlen
+        var = np.sum(self._nu2, axis=0) if full else np.full(2 * self.n, np.nan)
+        self.trace_var.append(var.astype(np.float32))
         for j, t_d in list(self._pending_ted.items()):
             if t_s >= t_d + self.settings.classify_after_s - 1e-9:
                 self._classify_ted(t_s, j, t_d)

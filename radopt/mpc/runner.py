@@ -533,6 +533,10 @@ def finish_run(
 
         figures = plot_run(run, sc, out)
         env_png = plot_environment(sc, t_s, ys, X, out, housing_K)
-        summary["figures"] = [str(p) for p in figures + ([env_png] if env_png else [])]
+        from radopt.fdir.plots import plot_fdir
+
+        fdir_png = plot_fdir(fdir[2], fdir[0].faults if fdir[0] else (), out)
+        extra = [p for p in (env_png, fdir_png) if p is not None]
+        summary["figures"] = [str(p) for p in figures + extra]
         write_json(out / "summary.json", summary)
     return run
