@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from radopt.dynamics.plant import Plant
-from radopt.mpc.base import Reference, StepResult, StepStatus
 from radopt.fdir.faults import Fault
+from radopt.mpc.base import Reference, StepResult, StepStatus
 from radopt.mpc.runner import (
     FailureSchedule,
     apply_command,
