@@ -223,6 +223,12 @@ KEYS: dict[str, Key] = {
         "spacecraft file, relative to the problem file, then to the shipped ones",
         default=DEFAULT_SPACECRAFT_REF,
     ),
+    "problem.base": Key(
+        "string",
+        "a problem file this one builds on (beside it, or a shipped name): every table this "
+        "file does not set comes from it, table by table (radopt.problems.with_base)",
+        doc_default="none",
+    ),
     **Disturbances.keys(),
     **Mismatch.keys(),
     **Initial.keys(),

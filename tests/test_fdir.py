@@ -191,10 +191,10 @@ CASES = {
     # kind: (fault, run length s, longest detection delay s)
     "ted_open": (Fault(150.0, "ted_open", pair=5), 320.0, 60.0),
     "ted_stuck": (Fault(150.0, "ted_stuck", pair=9, value=0.01), 320.0, 15.0),
-    "thermistor_bias": (
+    "thermistor_bias": (  # 40 mK is 8 sigma: the jump test finds it at its first reading
         Fault(150.0, "thermistor_bias", pair=5, vane="a", value=0.04),
         320.0,
-        2.0,
+        0.0,
     ),
     "thermistor_stuck": (
         Fault(150.0, "thermistor_stuck", pair=9, vane="b", value=293.2),

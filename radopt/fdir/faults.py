@@ -38,16 +38,30 @@ FAULT_KEYS: dict[str, Key] = {
     "faults.t_s": Key("number", "time the fault starts (at most duration_s)", "s", 0.0, 1e6),
     "faults.kind": Key("choice", "what fails (radopt.fdir.faults)", options=FAULT_KINDS),
     "faults.pair": Key(
-        "integer", "the pair of a TED or thermistor fault (0 .. pairs - 1)", "", 0, 10_000
+        "integer",
+        "the pair of a TED or thermistor fault (0 .. pairs - 1)",
+        "",
+        0,
+        10_000,
+        doc_default="the kinds that take it",
     ),
-    "faults.vane": Key("choice", "the vane of a thermistor fault", options=("a", "b")),
+    "faults.vane": Key(
+        "choice",
+        "the vane of a thermistor fault",
+        options=("a", "b"),
+        doc_default="the kinds that take it",
+    ),
     "faults.value": Key(
         "number",
         "stuck current A | gain factor | stuck K | bias K | noise sigma K | outage s | "
         "gyro bias step rad/s (3 numbers)",
+        doc_default="the kinds that take it",
     ),
     "faults.face": Key(
-        "choice", "the actuator face of a leak", options=("+x", "-x", "+y", "-y", "+z", "-z")
+        "choice",
+        "the actuator face of a leak",
+        options=("+x", "-x", "+y", "-y", "+z", "-z"),
+        doc_default="the kinds that take it",
     ),
 }
 """Keys of one [[faults]] entry (docs/keys.md)."""
