@@ -3,7 +3,8 @@
 the settings, the CLI and the run metrics were reorganised (issue 23; tests/summary_keys.py
 writes the file), and written again on purpose since, for added keys only: the closed
 loop's "limits_violated" and the campaign's "status" (issue 25), the closed loop's
-"environment" (issue 22). A key that moved, vanished
+"environment" (issue 22), the closed loop's "fdir" and the campaign's "fdir.*" metrics
+(issue 21). A key that moved, vanished
 or was renamed fails here; a new key does too, until the file is written again on purpose
 (`python tests/summary_keys.py tests/data/summary_keys.json`)."""
 
