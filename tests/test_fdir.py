@@ -43,14 +43,17 @@ def _hold(duration_s: float, *faults: Fault, **fdir) -> object:
 
 def test_thresholds_follow_from_the_false_alarm_probability():
     """alpha = 1e-9 per test and sample: two-sided normal quantile Phi^-1(1 - 5e-10) = 6.109;
-    chi-square with 30 degrees of freedom: lower 1e-9 quantile 3.9, upper 104.3 (tables:
+    chi-square with 30 degrees of freedom: lower 1e-9 quantile 3.61, upper 101.7 (tables:
     chi2.ppf / isf, which the monitor calls; checked here against the normal tail by hand:
     P(|N| > 6.109) = 2 * 5.0e-10)."""
     th = thresholds(1e-9, 30)
     assert th["normalised_innovation"] == pytest.approx(6.109, abs=1e-3)
     assert 2 * stats.norm.sf(6.1094) == pytest.approx(1e-9, rel=1e-3)
     assert th["variance_low"] == pytest.approx(stats.chi2.ppf(1e-9, 30))
-    assert 3.0 < th["variance_low"] < 5.0 and 100.0 < th["variance_high"] < 110.0
+    assert th["variance_low"] == pytest.approx(3.611, abs=1e-3)
+    assert th["variance_high"] == pytest.approx(101.70, abs=1e-2)
+    # the mean of chi2_30 is 30: the quiet window sits between the two
+    assert th["variance_low"] < 30.0 < th["variance_high"]
     # a looser false-alarm probability lowers every threshold
     loose = thresholds(1e-3, 30)
     assert loose["normalised_innovation"] < th["normalised_innovation"]
@@ -106,6 +109,41 @@ def test_the_fault_filter_predicts_as_the_thermal_filter_with_no_fault_states():
     assert np.allclose(ff.T_K, th.T_K, atol=1e-12, rtol=0)
 
 
+def test_the_fault_filter_covariance_is_phi_p_phi_plus_q_with_phi_by_differences():
+    """Two routes to P+: the filter's block formula with CasADi's Jacobians, against
+    Phi P Phi' + Q h with Phi from central differences of its own mean step, at a state with
+    every heat bias, current, gain error and the common gain non-zero (so the G columns, the
+    h [b; b] term and the blocks all count)."""
+    sc = load_scenario("hold_srp", duration_s=10.0)
+    lay, n = sc.model.layout, sc.model.layout.n_pairs
+    T0 = np.concatenate([lay.T_a_K(sc.x0), lay.T_b_K(sc.x0)])
+    ff = FaultFilter(sc.model, sc.controller_params, T0, 2.5e-5)
+    rng = np.random.default_rng(3)
+    ff._z[2 * n :] = np.concatenate(
+        [rng.normal(0, 1e-3, n), rng.normal(0, 1e-3, n), rng.normal(0, 0.1, n), [0.05]]
+    )
+    L = rng.normal(size=(ff.nz, ff.nz)) * 1e-3
+    P0 = L @ L.T + np.diag(np.full(ff.nz, 1e-6))
+    ff._P = P0.copy()
+    u = np.linspace(-0.05, 0.05, n)
+
+    def step(z):
+        f = ff.copy()
+        f._z = z.copy()
+        f.predict(u, 1.0)
+        return f._z
+
+    z0 = ff._z.copy()
+    eps = np.maximum(np.abs(z0), 1.0) * 1e-6
+    Phi = np.column_stack(
+        [(step(z0 + e) - step(z0 - e)) / (2 * e[i]) for i, e in enumerate(np.diag(eps))]
+    )
+    ff.predict(u, 1.0)
+    want = Phi @ P0 @ Phi.T + np.diag(ff._q2 * 1.0)
+    assert np.abs(ff._P - want).max() <= 1e-6 * np.abs(want).max()
+    assert np.abs(Phi[: 2 * n, 2 * n :]).max() > 0.1  # the parameters do move T
+
+
 # --- the file -------------------------------------------------------------------------------
 
 
@@ -149,6 +187,7 @@ def test_a_problem_base_gives_the_tables_the_file_does_not_set(tmp_path):
     a base that is not there, and a base chain that loops, are errors naming the key."""
     p = _faults_file(tmp_path, '[[faults]]\nt_s = 100.0\nkind = "ted_open"\npair = 3')
     sc, base = load_scenario(p), load_scenario("hold_srp")
+    assert [f.name for f in sc.input_files][:2] == ["f.toml", "hold_srp.toml"]  # provenance
     assert sc.faults == (Fault(100.0, "ted_open", pair=3),) and base.faults == ()
     assert sc.duration_s == base.duration_s and sc.nmpc == base.nmpc
     assert np.allclose(sc.plant_params.to_vector(), base.plant_params.to_vector())
@@ -243,6 +282,20 @@ def test_a_nominal_run_raises_no_alarm_and_a_loose_monitor_fires_on_noise():
     assert s["detections"] == [] and s["false_alarms"] == 0
     loose = run_closed_loop(_hold(200.0, false_alarm_probability=1e-2), "pd", progress=False)
     assert loose.summary["fdir"]["false_alarms"] > 0
+
+
+def test_a_star_tracker_gap_the_flight_software_expects_is_no_outage():
+    """A configured outage (the flight software knows its schedule) longer than the 10 s
+    patience raises nothing; the same gap injected as a fault is an outage."""
+    over = {"sensors.star_tracker.outages_s": [[30.0, 60.0]]}
+    sc = load_scenario("hold_srp", duration_s=80.0, overrides=over)
+    s = run_closed_loop(sc, "pd", progress=False).summary["fdir"]
+    assert s["detections"] == [] and s["false_alarms"] == 0
+    s = run_closed_loop(
+        _hold(80.0, Fault(30.0, "star_tracker_outage", value=30.0)), "pd", progress=False
+    ).summary["fdir"]
+    assert [d["mode"] for d in s["detections"]] == ["star_tracker_outage"]
+    assert s["detection_delay_s"] == [pytest.approx(11.0)]
 
 
 def test_with_the_monitor_off_a_fault_goes_unseen_and_the_pair_is_still_commanded():

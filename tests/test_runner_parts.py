@@ -29,7 +29,7 @@ def _hand_loop(sc, controller):
     monitor = getattr(sensing, "monitor", None)  # the flight software's fault monitor
     plant = Plant(sc.model, sc.plant_params, dt_s=sc.dt_s)
     told = FailureSchedule(faults.ted_onsets()) if sc.estimator.type == "truth" else None
-    x, u_sent, i_prev = sc.x0.copy(), np.zeros(sc.model.nu), np.zeros(sc.model.nu)
+    x, u_sent = sc.x0.copy(), np.zeros(sc.model.nu)
     X = [x]
     for k in range(int(round(sc.duration_s / sc.dt_s))):
         t = k * sc.dt_s
@@ -41,10 +41,11 @@ def _hand_loop(sc, controller):
             monitor.changed = False
             sup.set_failed(monitor.failed_pairs, monitor.known_currents_A)
         cmd = sup.step(x_seen, t, sc.reference_at(t), sc.model.nu)
-        i_new = faults.currents_A(t, cmd.currents_A)  # what the TEDs carry
+        i_held = faults.currents_A(t, u_sent)  # what the TEDs carry, faults included
+        i_new = faults.currents_A(t, cmd.currents_A)
         params = sc.disturbances.params_at(sc.plant_params, t)
-        x = apply_command(plant, x, i_prev, i_new, sc.command_latency_s, params)
-        u_sent, i_prev = cmd.currents_A, i_new
+        x = apply_command(plant, x, i_held, i_new, sc.command_latency_s, params)
+        u_sent = cmd.currents_A
         X.append(x)
     return np.array(X)
 

@@ -87,7 +87,8 @@ class FaultMonitor:
         self._nu2: deque[np.ndarray] = deque(maxlen=s.variance_window_samples)
         self._history: deque[tuple] = deque()  # (t, filter before the sample or None, u, y)
         self._t_snapshot = -np.inf
-        self._stats: deque[tuple] = deque(maxlen=int(settings.replay_before_s) + 2)
+        reach_s = settings.replay_before_s + ONSET_SEARCH_S
+        self._stats: deque[tuple] = deque(maxlen=int(np.ceil(reach_s / thermistors.period_s)) + 2)
         self._onset: dict[int, float] = {}  # pair -> estimated onset of its TED fault
         self.events: list[dict] = []
         self._log = log
@@ -122,6 +123,18 @@ class FaultMonitor:
         self.filter.set_environment(params)
 
     # -- thermistors and TEDs ------------------------------------------------------------------
+    def advance(self, t_s: float, u_A) -> None:
+        """Carry the fault filter to t_s with the command u_A (A) held since its last time:
+        at every control step, so that between readings each command acts for its own
+        interval."""
+        f = self.filter
+        if t_s <= f.t_s + 1e-12:
+            return
+        u = np.asarray(u_A, dtype=float).ravel()
+        with single_thread():
+            f.predict(u, t_s - f.t_s)
+        self._history.append((t_s, None, u.copy(), None))
+
     def on_thermistors(self, t_s: float, T_meas_K, u_A) -> None:
         """One set of thermistor readings at t_s, with the command u_A (A) held before it."""
         with single_thread():  # 100 x 100 products: a second BLAS thread costs more than it gives
@@ -131,7 +144,7 @@ class FaultMonitor:
         f = self.filter
         u = np.asarray(u_A, dtype=float).ravel()
         y = np.asarray(T_meas_K, dtype=float).ravel()
-        keep = self.settings.replay_before_s + self.settings.classify_after_s + 5.0
+        keep = self.settings.replay_before_s + ONSET_SEARCH_S + self.settings.classify_after_s + 5.0
         # the inputs of every sample, the filter before it every SNAPSHOT_S (for the replays)
         snap = None
         if not self._history or t_s >= self._t_snapshot + SNAPSHOT_S - 1e-9:
@@ -238,10 +251,11 @@ class FaultMonitor:
         else:
             mode, value = "thermistor_bias", float(np.mean(resid))
         n = self.n
+        vane = "a" if i < n else "b"
         t_d = next(
             e["t_s"]
             for e in reversed(self.events)
-            if e["event"] == "detected" and e.get("vane") and e["pair"] == i % n
+            if e["event"] == "detected" and e.get("vane") == vane and e["pair"] == i % n
         )
         self._event(
             t_s=t_d,
@@ -302,9 +316,19 @@ class FaultMonitor:
         )
         hist = hist[start:]
         f = hist[0][1].copy()
+        now = self.filter  # what was decided since the snapshot holds over the whole window
+        f.used = f.used & now.used
+        for p, mode in now.pair_mode.items():
+            if p != j and p not in f.pair_mode:
+                f.pair_mode[p] = mode
+                if mode == "known":
+                    f.known_current_A[p] = now.known_current_A[p]
         n, ll = self.n, 0.0
         m = 0
         for t, _, u, y in hist:
+            if y is None:  # a control step between readings: the command's own interval
+                f.predict(u, t - f.t_s)
+                continue
             if t > t_switch and j not in f.pair_mode:  # the fault begins: the hypothesis
                 if mode == "ted_open":
                     f.set_pair_mode(j, "known", 0.0)
@@ -360,9 +384,12 @@ class FaultMonitor:
         )
 
     # -- star tracker --------------------------------------------------------------------------
-    def on_star_tracker(self, t_s: float, arrived: bool) -> None:
-        """At each control step: whether a star-tracker solution arrived since the last."""
-        if arrived:
+    def on_star_tracker(self, t_s: float, arrived: bool, explained: bool = False) -> None:
+        """At each control step: whether a star-tracker solution arrived since the last, and
+        whether the flight software expects none now (its outage schedule, the Sun in the
+        exclusion cone of its estimated boresight, a rate past the tracking limit): such a
+        gap is not a fault."""
+        if arrived or (explained and not self.star_tracker_out):
             if self.star_tracker_out:
                 self.star_tracker_out = False
                 self._event(t_s=t_s, event="recovered", pair=None, mode="star_tracker_outage")

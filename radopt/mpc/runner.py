@@ -246,7 +246,6 @@ def run_closed_loop(
     X[0] = x
     U = np.zeros((k_steps, nu))
     u_sent = np.zeros(nu)  # the last command sent (in effect until the new one lands)
-    i_prev = np.zeros(nu)  # the currents the TEDs carried for it (faults act here)
     point = np.zeros(k_steps + 1)
     solve_ms = np.full(k_steps, np.nan)
     fallbacks: list = []
@@ -295,13 +294,18 @@ def run_closed_loop(
             if housing is not None:
                 offsets = housing.plant_offsets_K(params.sink_temperature_K)
                 params = params.with_(face_sink_offset_K=offsets)
-            i_new = plant_faults.currents_A(t, cmd.currents_A) if plant_faults else cmd.currents_A
+            # what the TEDs carry (the plant's faults act here, from this step on): the command
+            # still in effect over the latency, then the new one
+            i_held, i_new = u_sent, cmd.currents_A
+            if plant_faults:
+                i_held = plant_faults.currents_A(t, u_sent)
+                i_new = plant_faults.currents_A(t, cmd.currents_A)
             try:
-                x = apply_command(plant, x, i_prev, i_new, sc.command_latency_s, params)
+                x = apply_command(plant, x, i_held, i_new, sc.command_latency_s, params)
             except PlantError as exc:  # the run ends here, marked failed (never a score)
                 stop = f"step {k} (t = {t:g} s): {exc}"
                 break
-            u_sent, i_prev = cmd.currents_A, i_new
+            u_sent = cmd.currents_A
             if housing is not None:
                 housing.step(lay.quaternion(X[k]), t, sc.dt_s)
             X[k + 1] = x

@@ -37,6 +37,7 @@ from radopt.mpc.settings import (
     default_model_dt_s,
 )
 from radopt.pointing import PointingSettings
+from radopt.problems import base_files
 from radopt.scenario import (
     AXIS_KEY,
     DURATION_KEY,
@@ -346,7 +347,14 @@ def _scenario_keys() -> dict[str, Key]:
         **problem,
         **Phase.keys(),
         **{k: v for k, v in own.items() if k.startswith("sensors.")},
-        "failures.t_s": Key("number", "time the pair fails (at most duration_s)", "s", 0.0, 1e6),
+        "failures.t_s": Key(
+            "number",
+            "time the pair's TED goes open (a ted_open fault: with the estimator the flight "
+            "software has to find it, docs/fdir.md; at most duration_s)",
+            "s",
+            0.0,
+            1e6,
+        ),
         "failures.pair": Key("integer", "index of the failed pair (0 .. pairs - 1)", "", 0, 10_000),
         **FAULT_KEYS,
         **LIMIT_KEYS,
@@ -641,7 +649,7 @@ def load_scenario(
         command_latency_s=pr.key(KEYS, "problem.command_latency_s"),
         max_error_rad=np.radians(pr.key(KEYS, "problem.max_error_deg")),
         limits=limits_report(sc, {"knudsen": (list(nmpc.knudsen), kn_src)}),
-        input_files=tuple(p for p in (path, Path(sc.source)) if str(p)),
+        input_files=tuple(p for p in (path, *base_files(path), Path(sc.source)) if str(p)),
     )
 
 

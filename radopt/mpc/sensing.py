@@ -22,7 +22,7 @@ from collections import deque
 import numpy as np
 
 from radopt.dynamics.layout import StateLayout
-from radopt.dynamics.quaternion import quat_from_axis_angle, quat_multiply
+from radopt.dynamics.quaternion import body_to_inertial, quat_from_axis_angle, quat_multiply
 from radopt.estimation import AttitudeEstimator, EstimationRecorder, SensorSuite
 from radopt.estimation.control_filter import ControlFilter, ControlFilterConfig
 from radopt.estimation.rotation import quat_exp
@@ -89,11 +89,13 @@ class EstimatedSensing:
         command_latency_s: float = 0.0,
         control_filter=None,
         monitor=None,
+        sun_I=None,
     ):
         self.suite, self.est, self.recorder = suite, estimator, recorder
         self.latency_s = float(command_latency_s)
         self.control_filter = control_filter
         self.monitor = monitor  # radopt.fdir.FaultMonitor (flight software) or None
+        self.sun_I = sun_I  # the Sun's inertial direction as the flight software knows it
         self.last = None  # the last StateEstimate (at the sample time)
         self._t_prev: float | None = None
         self.control_history: list = []  # (t, q the controller saw, q true) with a filter
@@ -122,13 +124,40 @@ class EstimatedSensing:
                     i = mon.dropped_thermistors
                     T[i] = mon.filter.T_K[i]
                     meas[k] = ThermistorMeasurement(m.t_s, T)
-        mon.on_star_tracker(t_s, any(isinstance(m, StarTrackerMeasurement) for m in meas))
+        mon.advance(t_s, u)  # to this step with the command held over it (between readings)
+        own = any(
+            isinstance(m, StarTrackerMeasurement) and m.source == "star_tracker" for m in meas
+        )
+        mon.on_star_tracker(t_s, own, self._star_tracker_explained(t_s))
         if u_applied is None or not mon.known_currents_A:
             return u_applied
         u = u.copy()
         for j, i in mon.known_currents_A.items():
             u[j] = i
         return u
+
+    def _star_tracker_explained(self, t_s: float) -> bool:
+        """True if the flight software expects no star-tracker solution at t_s, from what it
+        knows: the configured outages, the Sun within the exclusion cone of its estimated
+        boresight, its estimated rate past the tracking limits."""
+        c = self.suite.config.star_tracker
+        if c.in_outage(t_s):
+            return True
+        e = self.last
+        if e is None:
+            return False
+        lay = self.est.layout
+        if (c.max_rate_cross_radps > 0 or c.max_rate_roll_radps > 0) and c.too_fast(
+            lay.rate_radps(e.x)
+        ):
+            return True
+        sun = self.sun_I(t_s) if callable(self.sun_I) else self.sun_I
+        if sun is None or c.sun_exclusion_rad <= 0:
+            return False
+        b_I = body_to_inertial(lay.quaternion(e.x), c.boresight)
+        return float(b_I @ np.asarray(sun, float)) / np.linalg.norm(sun) > np.cos(
+            c.sun_exclusion_rad
+        )
 
     def observe(self, t_s: float, x_true: np.ndarray, u_applied=None) -> np.ndarray:
         """Measurements due by t_s into the estimator; the state the controller acts on."""
@@ -220,4 +249,5 @@ def make_sensing(sc, plant_faults=None, log=None):
         command_latency_s=sc.command_latency_s,
         control_filter=cf,
         monitor=monitor,
+        sun_I=sun,
     )

@@ -100,6 +100,35 @@ def _merged(base: dict, over: dict) -> dict:
     return out
 
 
+def _base_path(path: Path, name: str) -> Path:
+    beside = path.parent / name
+    if beside.is_file():
+        return beside
+    # a shipped name (looked up by file name: the listing itself reads bases)
+    stem = Path(name).stem
+    found = sorted(p for p in PROBLEMS_DIR.rglob("*.toml") if p.stem == stem)
+    if not found:
+        raise InputError(
+            f"{path.name}: problem.base: {name!r} is neither a file beside it nor a "
+            f"shipped name (radopt problems list)"
+        )
+    return found[0]
+
+
+def base_files(path: Path) -> list[Path]:
+    """The chain of [problem] base files under a problem file (nearest first), for its
+    provenance."""
+    out: list[Path] = []
+    while len(out) < BASE_DEPTH_MAX:
+        data, _ = _read(path)
+        pr = data.get("problem")
+        if not isinstance(pr, dict) or not isinstance(pr.get("base"), str):
+            break
+        path = _base_path(path, pr["base"])
+        out.append(path)
+    return out
+
+
 def with_base(data: dict, path: Path, depth: int = 0) -> dict:
     """A problem file's data over its [problem] base's: ``base = "hold_srp.toml"`` (a file
     beside this one, or a shipped name) gives every table this file does not set, table by
@@ -114,18 +143,7 @@ def with_base(data: dict, path: Path, depth: int = 0) -> dict:
         raise InputError(
             f"{path.name}: problem.base: more than {BASE_DEPTH_MAX} files deep (a cycle?)"
         )
-    beside = path.parent / name
-    if beside.is_file():
-        bpath = beside
-    else:  # a shipped name (looked up by file name: the listing itself reads bases)
-        stem = Path(name).stem
-        found = sorted(p for p in PROBLEMS_DIR.rglob("*.toml") if p.stem == stem)
-        if not found:
-            raise InputError(
-                f"{path.name}: problem.base: {name!r} is neither a file beside it nor a "
-                f"shipped name (radopt problems list)"
-            )
-        bpath = found[0]
+    bpath = _base_path(path, name)
     bdata, _ = _read(bpath)
     bdata = with_base(bdata, bpath, depth + 1)
     bpr = bdata.get("problem")
