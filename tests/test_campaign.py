@@ -317,13 +317,17 @@ def test_table_values_are_the_ones_the_plant_ran_with(tmp_path, monkeypatch):
 
 
 def test_failure_dispersion_reaches_the_plant(tmp_path):
-    """A run that draws the pair-5 failure has pair 5's current held at zero after 4 s."""
+    """A run that draws the pair-5 failure flies a plant whose pair-5 TED is open from 4 s (a
+    ted_open fault: the flight software has to find it, tests/test_fdir.py), and a run that
+    does not, none."""
     spec = spec_of(tmp_path, runs=12)
     ids = [i for i in range(spec.runs) if draw_run(spec, i)["failures"]]
     assert ids, "no run drew the failure"
-    sc, run, _ = W.fly(spec, ids[0])
-    k = int(round(4.0 / sc.dt_s))
-    assert np.all(run.u[k:, 5] == 0.0) and np.any(run.u[:k, 5] != 0.0)
+    _, run, _ = W.fly(spec, ids[0])
+    rows = run.summary["fdir"]["faults"]
+    assert [(r["kind"], r["pair"], r["t_s"]) for r in rows] == [("ted_open", 5, 4.0)]
+    other = next(i for i in range(spec.runs) if not draw_run(spec, i)["failures"])
+    assert W.fly(spec, other)[1].summary["fdir"]["faults"] == []
 
 
 # --- reuse of the controllers: a run does not depend on what the worker flew before -----------
