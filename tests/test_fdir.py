@@ -112,21 +112,15 @@ def test_the_fault_filter_predicts_as_the_thermal_filter_with_no_fault_states():
 def test_the_fault_filter_covariance_is_phi_p_phi_plus_q_with_phi_by_differences():
     """Two routes to P+: the filter's block formula with CasADi's Jacobians, against
     Phi P Phi' + Q h with Phi from central differences of its own mean step, at a state with
-    every heat bias, current, gain error, thermal parameter and the common gain non-zero (so
-    the G columns, the h [b; b] term and the blocks all count)."""
+    every heat bias, current, gain error and the common gain non-zero (so the G columns, the
+    h [b; b] term and the blocks all count)."""
     sc = load_scenario("hold_srp", duration_s=10.0)
     lay, n = sc.model.layout, sc.model.layout.n_pairs
     T0 = np.concatenate([lay.T_a_K(sc.x0), lay.T_b_K(sc.x0)])
     ff = FaultFilter(sc.model, sc.controller_params, T0, 2.5e-5)
     rng = np.random.default_rng(3)
     ff._z[2 * n :] = np.concatenate(
-        [
-            rng.normal(0, 1e-3, n),
-            rng.normal(0, 1e-3, n),
-            rng.normal(0, 0.1, n),
-            [0.5, 0.05, -0.1, 0.02],  # sink +0.5 K, conductances, accommodation
-            [0.05],
-        ]
+        [rng.normal(0, 1e-3, n), rng.normal(0, 1e-3, n), rng.normal(0, 0.1, n), [0.05]]
     )
     L = rng.normal(size=(ff.nz, ff.nz)) * 1e-3
     P0 = L @ L.T + np.diag(np.full(ff.nz, 1e-6))

@@ -32,13 +32,11 @@ SIGMA_FLOOR_K = 1e-6
 
 
 def thermal_step_function(model: AttitudeModel, *, with_inputs: bool = False) -> ca.Function:
-    """CasADi Function (T, u, p, h) -> (T+, dT+/dT[, dT+/du, dT+/dp]): one RK4 step of the
-    thermal part.
+    """CasADi Function (T, u, p, h) -> (T+, dT+/dT[, dT+/du]): one RK4 step of the thermal part.
 
     T (2n) vane temperatures [T_a, T_b] in K, u the model's controls, p the parameter vector,
-    h the step in s. with_inputs adds B = dT+/du (K/A for currents) and Bp = dT+/dp, for the
-    fault filter (radopt.fdir), which estimates the currents the TEDs really carry and the
-    thermal parameters the model may have wrong.
+    h the step in s. with_inputs adds B = dT+/du (K/A for currents), for the fault filter
+    (radopt.fdir), which estimates the currents the TEDs really carry.
     """
     lay = model.layout
     if not lay.thermal:
@@ -56,12 +54,14 @@ def thermal_step_function(model: AttitudeModel, *, with_inputs: bool = False) ->
     x_next = step(lay.pack(q, w, T[:n], T[n:]), u, p, h)[0]
     T_next = x_next[lay.T]
     A = ca.jacobian(T_next, T)
-    outputs = [T_next, A]
-    names = ["T_next", "A"]
-    if with_inputs:  # B = dT+/du and Bp = dT+/dp (every parameter; the caller picks)
-        outputs += [ca.jacobian(T_next, u), ca.jacobian(T_next, p)]
-        names += ["B", "Bp"]
-    return ca.Function("thermal_rk4", [T, u, p, h], outputs, ["T", "u", "p", "h"], names)
+    outputs = [T_next, A] + ([ca.jacobian(T_next, u)] if with_inputs else [])
+    return ca.Function(
+        "thermal_rk4",
+        [T, u, p, h],
+        outputs,
+        ["T", "u", "p", "h"],
+        ["T_next", "A"] + (["B"] if with_inputs else []),
+    )
 
 
 class ThermalFilter:

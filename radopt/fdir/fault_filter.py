@@ -1,7 +1,7 @@
 """The fault filter: a Kalman filter on the vane temperatures that also estimates each TED's
 current error, the flight software's source of evidence for TED faults (radopt.fdir.monitor).
 
-State z = [T (2n) K, b (n) K/s, delta (n) A, kappa (n), theta (4), g (1)]:
+State z = [T (2n) K, b (n) K/s, delta (n) A, kappa (n), g (1)]:
 - T the vane temperatures [T_a, T_b] in the layout's order;
 - b a heat-rate bias per pair, added to both of its vanes (common mode: it absorbs what the
   model gets wrong in the sink temperature and the gap conductance, which warm or cool both
@@ -11,14 +11,11 @@ State z = [T (2n) K, b (n) K/s, delta (n) A, kappa (n), theta (4), g (1)]:
   kappa = k - 1). Both are needed: a hold's commands swing about zero, so a gain fault
   leaves the mean current error near zero and shows only through kappa, while a stuck
   current shows through delta;
-- theta the errors of the thermal parameters the plant may have wrong for every pair alike
-  (THERMAL_PARAMETERS: sink temperature, gap and TED conductance scales, accommodation),
-  with dT+/dp from CasADi;
-- g one gain error common to every TED (the Seebeck coefficient, which the plant may have
-  wrong for all of them alike).
+- g one gain error common to every TED (the Seebeck coefficient and TED conductance scales,
+  which the plant may have wrong for all of them alike).
 
 The TEDs carry u_eff = (1 + g)(1 + kappa) u + delta. Prediction over dt with u held:
-  T+ = RK4(T, u_eff, p + theta, h) + h [b; b],  and every parameter state constant,
+  T+ = RK4(T, u_eff, p, h) + h [b; b],  b+ = b,  delta+ = delta,  kappa+ = kappa,  g+ = g,
 linearised with A = dT+/dT and B = dT+/du from CasADi on the one model
 (radopt.estimation.thermal_filter.thermal_step_function), each state a random walk of the
 stated intensity ([fdir], radopt.fdir.settings). Update with the thermistors in use (one the
@@ -34,24 +31,12 @@ from __future__ import annotations
 import numpy as np
 
 from radopt.dynamics.model import AttitudeModel
-from radopt.dynamics.params import ModelParams, unpack
+from radopt.dynamics.params import ModelParams
 from radopt.errors import InputError
 from radopt.estimation.thermal_filter import SIGMA_FLOOR_K, thermal_step_function
 from radopt.fdir.settings import FdirSettings
 
-__all__ = ["THERMAL_PARAMETERS", "FaultFilter"]
-
-THERMAL_PARAMETERS = (
-    ("sink_temperature_K", 3.0, 1e-5),
-    ("gap_conductance_scale", 0.2, 1e-6),
-    ("ted_conductance_scale", 0.3, 1e-6),
-    ("alpha_scale", 0.1, 1e-6),
-)
-"""The model parameters (radopt.dynamics.params) the fault filter estimates, as errors theta
-added to the flight software's values: (name, initial 1-sigma, random walk per s^(1/2)), in
-the parameter's unit. They are the thermal mismatch a plant may have for every pair alike
-(a campaign disperses them: a sink 5 K off and a TED conductance 35 % low made the filter
-without them raise 22 false alarms in a 600 s hold, docs/fdir.md)."""
+__all__ = ["FaultFilter"]
 
 
 class FaultFilter:
@@ -92,19 +77,14 @@ class FaultFilter:
             raise InputError(f"FaultFilter T0_K must be {2 * n} finite temperatures")
         self._F = thermal_step_function(model, with_inputs=True)
         self._p = params.to_vector()
-        nth = len(THERMAL_PARAMETERS)
-        self.nz = 5 * n + nth + 1
-        self._z = np.concatenate([T0, np.zeros(3 * n + nth + 1)])
-        # where the thermal parameters sit in the model's parameter vector
-        where = unpack(np.arange(ModelParams.size()))
-        self._theta_idx = np.array([int(where[name]) for name, _, _ in THERMAL_PARAMETERS])
+        self.nz = 5 * n + 1
+        self._z = np.concatenate([T0, np.zeros(3 * n + 1)])
         sig0 = np.concatenate(
             [
                 np.full(2 * n, sigma0_K),
                 np.full(n, c.initial_heat_bias_sigma_K_per_s),
                 np.full(n, c.initial_current_error_sigma_A),
                 np.full(n, c.initial_pair_gain_error_sigma),
-                [sig for _, sig, _ in THERMAL_PARAMETERS],
                 [c.initial_gain_error_sigma],
             ]
         )
@@ -115,7 +95,6 @@ class FaultFilter:
                 np.full(n, c.heat_bias_noise_K_per_s_sqrt_s**2),
                 np.full(n, c.current_error_noise_A_per_sqrt_s**2),
                 np.full(n, c.pair_gain_error_noise_per_sqrt_s**2),
-                [q**2 for _, _, q in THERMAL_PARAMETERS],
                 [c.gain_error_noise_per_sqrt_s**2],
             ]
         )
@@ -220,20 +199,15 @@ class FaultFilter:
         q2 = self._q2.copy()
         for j in self.pair_mode:  # a replay's constants (free, gain) or unused slots (known)
             q2[3 * n + j] = q2[4 * n + j] = 0.0
-        if getattr(self, "_common_held", False):
-            q2[5 * n :] = 0.0
         n2 = 2 * n
         E = np.vstack([np.eye(n), np.eye(n)])
         for _ in range(k):
             z = self._z
             u_eff, dd, dk, dg = self._inputs(u)
-            p = self._p.copy()
-            p[self._theta_idx] += z[5 * n : 5 * n + len(self._theta_idx)]
-            Tn, A, B, Bp = self._F(z[iT], u_eff, p, h)
+            Tn, A, B = self._F(z[iT], u_eff, self._p, h)
             A, B = np.asarray(A), np.asarray(B)
-            Bth = np.asarray(Bp)[:, self._theta_idx]
-            # Phi = [[A, G], [0, I]]: the parameters (b, delta, kappa, theta, g) do not move
-            G = np.hstack([h * E, B * dd, B * dk, Bth, (B @ dg)[:, None]])
+            # Phi = [[A, G], [0, I]]: the parameters (b, delta, kappa, g) do not move
+            G = np.hstack([h * E, B * dd, B * dk, (B @ dg)[:, None]])
             z = z.copy()
             z[iT] = np.asarray(Tn).ravel() + h * np.concatenate([z[ib], z[ib]])
             self._z = z
@@ -277,15 +251,6 @@ class FaultFilter:
     def drop_thermistor(self, i: int) -> None:
         """Stop using thermistor i (layout order): its vane is flown on the model."""
         self.used[i] = False
-
-    def hold_common(self) -> None:
-        """Hold the states every pair shares (theta and g) where they are: no random walk,
-        no correlation left with the rest (a fault on one pair must not move them)."""
-        k = slice(5 * self.n, self.nz)
-        self._common_held = True
-        self._P[k, :] = 0.0
-        self._P[:, k] = 0.0
-        self._P[k, k] = np.eye(self.nz - 5 * self.n) * 1e-24
 
     def _restart(self, j: int, value: float, sigma: float) -> None:
         self._z[j] = value

@@ -298,25 +298,9 @@ class FaultMonitor:
                 t_s - self.settings.replay_before_s,
             )
             self._onset[j] = max(onset, t_s - self.settings.replay_before_s)
-            self._restore_common(self._onset[j])
             self._pending_ted[j] = t_s
             self.failed_pairs = sorted({*self.failed_pairs, j})
             self.changed = True
-
-    def _restore_common(self, t_onset: float) -> None:
-        """Put the states every pair shares (the thermal parameters and the common gain)
-        back to the last snapshot before t_onset, and hold them from then on: between a TED
-        fault's onset and its detection they take up part of that one pair's heat (hold_srp,
-        a TED stuck at 20 mA: the gap conductance error went to -4.5 in 30 s), and would then
-        misread all the others."""
-        snap = next(
-            (h[1] for h in reversed(self._history) if h[1] is not None and h[0] <= t_onset),
-            None,
-        )
-        if snap is not None:
-            k = slice(5 * self.n, self.filter.nz)
-            self.filter._z[k] = snap._z[k]
-        self.filter.hold_common()
 
     def _replay(
         self, j: int, t_from: float, mode: str, t_switch: float | None = None
