@@ -31,11 +31,10 @@ SHORT = os.environ.get("RADOPT_SHORT") == "1"
 
 
 def _hold(duration_s: float, *faults: Fault, **fdir) -> object:
+    """hold_srp with the faults and the fault monitor on ([fdir] monitor = true)."""
     sc = load_scenario("hold_srp", duration_s=duration_s)
     sc = dataclasses.replace(sc, faults=tuple(faults))
-    if fdir:
-        sc = dataclasses.replace(sc, fdir=dataclasses.replace(sc.fdir, **fdir))
-    return sc
+    return dataclasses.replace(sc, fdir=dataclasses.replace(sc.fdir, **{"monitor": True, **fdir}))
 
 
 # --- the thresholds come from the false-alarm probability, nothing else -------------------
@@ -149,7 +148,8 @@ def test_the_fault_filter_covariance_is_phi_p_phi_plus_q_with_phi_by_differences
 
 def _faults_file(tmp_path, body: str, estimator: str = "mekf"):
     p = tmp_path / "f.toml"
-    p.write_text(f'[problem]\nbase = "hold_srp.toml"\n[estimator]\ntype = "{estimator}"\n' + body)
+    head = f'[problem]\nbase = "hold_srp.toml"\n[estimator]\ntype = "{estimator}"\n'
+    p.write_text(head + ("" if "[fdir]" in body else "[fdir]\nmonitor = true\n") + body)
     return p
 
 
@@ -287,7 +287,7 @@ def test_a_nominal_run_raises_no_alarm_and_a_loose_monitor_fires_on_noise():
 def test_a_star_tracker_gap_the_flight_software_expects_is_no_outage():
     """A configured outage (the flight software knows its schedule) longer than the 10 s
     patience raises nothing; the same gap injected as a fault is an outage."""
-    over = {"sensors.star_tracker.outages_s": [[30.0, 60.0]]}
+    over = {"sensors.star_tracker.outages_s": [[30.0, 60.0]], "fdir.monitor": True}
     sc = load_scenario("hold_srp", duration_s=80.0, overrides=over)
     s = run_closed_loop(sc, "pd", progress=False).summary["fdir"]
     assert s["detections"] == [] and s["false_alarms"] == 0
@@ -298,13 +298,14 @@ def test_a_star_tracker_gap_the_flight_software_expects_is_no_outage():
     assert s["detection_delay_s"] == [pytest.approx(11.0)]
 
 
-def test_with_the_monitor_off_a_fault_goes_unseen_and_the_pair_is_still_commanded():
-    """[fdir] monitor = false: the stuck TED is not found, the supervisor keeps commanding it."""
+def test_with_the_monitor_off_the_supervisor_is_told_at_the_fault():
+    """[fdir] monitor = false (the default for now, docs/fdir.md): no decision is made, the
+    supervisor is told of the stuck TED at its step, as under the truth estimator."""
     fault = Fault(60.0, "ted_stuck", pair=5, value=0.02)
     run = run_closed_loop(_hold(120.0, fault, monitor=False), "pd", progress=False)
     s = run.summary["fdir"]
-    assert s["monitor"] == "off" and s["detections"] == [] and s["detection_delay_s"] == [None]
-    assert np.any(run.u[70:, 5] != 0.0)
+    assert s["monitor"] == "oracle" and s["detections"] == [] and s["detection_delay_s"] == [None]
+    assert np.all(run.u[60:, 5] == 0.0) and np.any(run.u[:60, 5] != 0.0)
 
 
 def test_under_the_truth_estimator_the_supervisor_is_told_at_the_fault():

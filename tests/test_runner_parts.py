@@ -28,7 +28,7 @@ def _hand_loop(sc, controller):
     sensing = make_sensing(sc, faults)
     monitor = getattr(sensing, "monitor", None)  # the flight software's fault monitor
     plant = Plant(sc.model, sc.plant_params, dt_s=sc.dt_s)
-    told = FailureSchedule(faults.ted_onsets()) if sc.estimator.type == "truth" else None
+    told = FailureSchedule(faults.ted_onsets()) if monitor is None else None  # the oracle
     x, u_sent = sc.x0.copy(), np.zeros(sc.model.nu)
     X = [x]
     for k in range(int(round(sc.duration_s / sc.dt_s))):
@@ -65,7 +65,10 @@ def test_hand_written_loop_equals_run_closed_loop(estimator, latency_s, fault):
     dur = 20.0 if fault is None else 40.0  # a TED's mode is decided 20 s after its detection
     sc = load_scenario("problems/hold_srp.toml", duration_s=dur, estimator=estimator)
     sc = dataclasses.replace(
-        sc, command_latency_s=latency_s, faults=() if fault is None else (fault,)
+        sc,
+        command_latency_s=latency_s,
+        faults=() if fault is None else (fault,),
+        fdir=dataclasses.replace(sc.fdir, monitor=fault is not None),
     )
     run = run_closed_loop(sc, "torque", progress=False)
     X = _hand_loop(sc, "torque")

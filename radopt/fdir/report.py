@@ -57,12 +57,9 @@ def fdir_report(sc, plant_faults, events: list[dict], monitor, t_s, point_arcsec
     point_arcsec the samples and pointing error of the run."""
     t = np.asarray(t_s, dtype=float)
     p = np.asarray(point_arcsec, dtype=float)
-    if monitor is not None:
-        kind = "monitor"
-    elif sc.estimator.type == "truth":
-        kind = "oracle"  # the controllers see the true state: told at the fault's onset
-    else:
-        kind = "off"  # [fdir] monitor = false: nobody finds the faults
+    # without a monitor (the truth estimator, or [fdir] monitor = false) the supervisor is
+    # told of a TED fault at its onset
+    kind = "monitor" if monitor is not None else "oracle"
     decisions = [
         {k: v for k, v in e.items() if k != "event"} for e in events if e["event"] == "isolated"
     ]

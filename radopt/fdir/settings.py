@@ -21,9 +21,10 @@ class FdirSettings(Settings):
     TABLE: ClassVar[str] = "fdir"
 
     monitor: bool = setting(
-        True,
-        "the flight software watches for faults (false: faults go undetected, the pairs are "
-        "flown as if healthy)",
+        False,
+        "the flight software finds the faults from its readings (false, for now the default: "
+        "the supervisor is told of a TED fault when it happens, as under the truth estimator; "
+        "docs/fdir.md says why)",
     )
     false_alarm_probability: float = setting(
         1e-9,

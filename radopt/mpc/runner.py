@@ -235,7 +235,7 @@ def run_closed_loop(
     # estimator truth: the controllers see the plant's true state, its TEDs included, so the
     # supervisor is told of a TED fault when it happens; with the estimator only the fault
     # monitor tells it ([fdir] monitor = false: nobody does)
-    oracle = sc.estimator.type == "truth"
+    oracle = monitor is None  # the truth estimator, or [fdir] monitor = false
     failures = FailureSchedule(plant_faults.ted_onsets()) if oracle else None
     in_orbit, env_prev = sc.orbit is not None, None
     housing = make_housing(sc)  # the faces' housings (sinks) in orbit, if modelled
