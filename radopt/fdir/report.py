@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from radopt.fdir.monitor import thresholds
+
 __all__ = ["POINTING_BEFORE_S", "RECOVERED_RATIO", "RECOVERY_S", "fdir_report"]
 
 POINTING_BEFORE_S = 300.0
@@ -108,7 +110,8 @@ def fdir_report(sc, plant_faults, events: list[dict], monitor, t_s, point_arcsec
     out = {
         "monitor": kind,
         "false_alarm_probability": sc.fdir.false_alarm_probability,
-        "thresholds": None if monitor is None else dict(monitor.th),
+        # the thresholds the settings give, whether or not a monitor flew
+        "thresholds": thresholds(sc.fdir.false_alarm_probability, sc.fdir.variance_window_samples),
         "detections": decisions,
         "faults": rows,
         "detection_delay_s": delays,
