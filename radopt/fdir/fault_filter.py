@@ -105,14 +105,13 @@ class FaultFilter:
         self.pair_mode: dict[int, str] = {}  # pairs not in "offset" mode
         self.known_current_A: dict[int, float] = {}  # "known" pairs: the current they carry
         self.last_nu = np.zeros(2 * n)  # normalised innovations of the last update
-        self.last_z_K = np.zeros(2 * n)  # innovations of the last update, K
         self.last_S_K2 = np.ones(2 * n)  # their variances, K^2
 
     def copy(self) -> FaultFilter:
         """An independent copy (the monitor replays hypotheses from one)."""
         new = object.__new__(FaultFilter)
         new.__dict__.update(self.__dict__)
-        for k in ("_z", "_P", "used", "last_nu", "last_z_K", "last_S_K2", "_p"):
+        for k in ("_z", "_P", "used", "last_nu", "last_S_K2", "_p"):
             setattr(new, k, getattr(self, k).copy())
         new.pair_mode = dict(self.pair_mode)
         new.known_current_A = dict(self.known_current_A)
@@ -243,9 +242,9 @@ class FaultFilter:
         P = P - K @ PHt.T
         self._P = 0.5 * (P + P.T)
         s_diag = np.diag(S)
-        nu, zk, sk = np.zeros(n2), np.zeros(n2), np.ones(n2)
-        nu[use], zk[use], sk[use] = z / np.sqrt(s_diag), z, s_diag
-        self.last_nu, self.last_z_K, self.last_S_K2 = nu, zk, sk
+        nu, sk = np.zeros(n2), np.ones(n2)
+        nu[use], sk[use] = z / np.sqrt(s_diag), s_diag
+        self.last_nu, self.last_S_K2 = nu, sk
         return nu
 
     def drop_thermistor(self, i: int) -> None:

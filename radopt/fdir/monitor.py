@@ -166,8 +166,6 @@ class FaultMonitor:
             readings.append((y[i], f.T_K[i]))
             if len(readings) >= self.settings.thermistor_classify_samples:
                 self._classify_thermistor(t_s, i, readings)
-        if not self.settings.monitor:
-            return
         self._test_thermistors(t_s, nu)
         if self._new_drops:  # this sample again without the thermistors just isolated
             f = self.filter = self._before_last.copy()
@@ -398,7 +396,7 @@ class FaultMonitor:
         if self._t_star is None:
             self._t_star = t_s
         gap = t_s - self._t_star
-        if self.settings.monitor and not self.star_tracker_out:
+        if not self.star_tracker_out:
             if gap > self.settings.star_tracker_patience_s:
                 self.star_tracker_out = True
                 self._event(
